@@ -1,0 +1,1468 @@
+//! glTF 2.0 geometry import: `.glb` or `.gltf` bytes in, triangle meshes with world transforms
+//! and base materials out.
+//!
+//! [`import`] takes the bytes of one model (binary `.glb` or JSON `.gltf`), the request's
+//! [`Assets`] (to resolve external buffers) and the [`Limits`]. It gives one [`GltfPrimitive`]
+//! per drawn primitive instance, in scene order (depth-first, parents before children): the
+//! primitive's [`Mesh`] in its own object space, the world transform of the node that draws it,
+//! and its [`GltfMaterial`]. Positions are in the model's units; glTF is right-handed with +y
+//! up like our world, so no axis conversion is applied. Vertex colours are linear (glTF's
+//! convention) and stored as given; `base_color` is the linear `baseColorFactor`.
+//!
+//! # Why it is built this way
+//!
+//! Model files are uploads, so every byte is hostile until checked. `gltf::import_slice` panics
+//! on some bad URIs and view ranges and `gltf::import` reads the filesystem (CONVENTIONS.md), so
+//! neither is used. `gltf::Gltf::from_slice` is not called on the raw bytes either: its GLB
+//! reader subtracts 12 from the header's length field unchecked (a panic with overflow checks
+//! on), and its validator indexes `accessors[POSITION]` before checking that the index exists.
+//! Instead this module
+//!
+//! 1. splits a GLB itself, checking every chunk length;
+//! 2. deserialises the JSON with `gltf::json::Root::from_slice`, checks the one index the
+//!    validator trusts, then validates with `gltf::Document::from_json` (what
+//!    `Gltf::from_slice` does, minus the panics);
+//! 3. counts triangles and vertices from the accessors' declared counts and enforces
+//!    [`Limits::max_triangles`] *before* reading or allocating anything;
+//! 4. resolves buffers only from the GLB `BIN` chunk, base64 `data:` URIs, or uploads named by
+//!    a relative, percent-decoded path without `..` (never a scheme, an absolute path or a
+//!    backslash);
+//! 5. reads accessors itself, after checking view and accessor ranges with checked arithmetic.
+//!
+//! No slice index or arithmetic in this module can panic on any input: every failure is an
+//! [`Error`].
+//!
+//! # What is imported, and what is not
+//!
+//! * Attributes: `POSITION` (float VEC3, required), `NORMAL` (float VEC3; smooth area-weighted
+//!   normals are generated when absent), `TEXCOORD_0` (float, or normalised unsigned byte/short
+//!   VEC2), `TANGENT` (float VEC4), `COLOR_0` (VEC3 or VEC4; float, or normalised unsigned
+//!   byte/short). Other attributes (more UV sets, joints, weights) are ignored.
+//! * Modes: triangles; triangle strips and fans, converted to lists (strip triangle i is
+//!   (i, i+1, i+2) for even i and (i+1, i, i+2) for odd i; fan triangle i is (0, i+1, i+2): the
+//!   same windings as glTF, with the last vertex the one GL would flat-shade with). Degenerate
+//!   strip and fan triangles (a repeated index, the usual restart trick) are dropped. Points and
+//!   lines are skipped without error and not drawn; so are primitives with no triangles.
+//! * The scene: the default `scene`, else scene 0, else (no scenes) every node that is nobody's
+//!   child. Node transforms (a matrix, or translation · rotation · scale) compose parent first.
+//!   A node reached twice (a cycle, or two parents) or a hierarchy deeper than
+//!   [`MAX_NODE_DEPTH`] is an error. Skins, morph targets, cameras and lights are ignored
+//!   (meshes are drawn in their bind pose).
+//! * Materials: `baseColorFactor`, `doubleSided`, `KHR_materials_unlit` and the name. Textures
+//!   are not imported here. A primitive without a material gets glTF's default material.
+//! * Not supported (a clear error): sparse accessors and any `extensionsRequired` other than
+//!   `KHR_materials_unlit` (Draco, meshopt, quantisation, ...).
+
+use std::borrow::Cow;
+use std::fmt::Write as _;
+
+use base64::Engine as _;
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use gltf::json;
+use json::accessor::{ComponentType, Type};
+use json::mesh::{Mode, Semantic};
+use json::validation::Checked;
+
+use crate::assets::Assets;
+use crate::error::{DecodeErrorKind, Error, Result};
+use crate::geometry::mesh::Mesh;
+use crate::limits::Limits;
+
+/// The deepest node hierarchy [`import`] accepts: root nodes are at depth 1.
+pub const MAX_NODE_DEPTH: usize = 64;
+
+/// The only extension a glTF may *require* and still be imported.
+const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
+
+/// The part of a glTF material the renderer uses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfMaterial {
+    /// `pbrMetallicRoughness.baseColorFactor`: linear RGBA (default (1, 1, 1, 1)).
+    pub base_color: Vec4,
+    /// Whether the material has `KHR_materials_unlit`: draw the base colour without lighting.
+    pub unlit: bool,
+    /// `doubleSided`: draw back faces too (and light them with the flipped normal).
+    pub double_sided: bool,
+    /// The material's name, if it has one.
+    pub name: Option<String>,
+}
+
+impl Default for GltfMaterial {
+    /// glTF's default material: white, lit, single-sided.
+    fn default() -> Self {
+        GltfMaterial { base_color: Vec4::ONE, unlit: false, double_sided: false, name: None }
+    }
+}
+
+/// One primitive instance of an imported glTF: what to draw, where, and with what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfPrimitive {
+    /// The geometry in the mesh's object space; indices are checked, normals are unit.
+    pub mesh: Mesh,
+    /// World transform of the node that draws it (all its ancestors composed), column vectors.
+    pub transform: Mat4,
+    /// Its material.
+    pub material: GltfMaterial,
+}
+
+/// Imports the triangle geometry of a glTF 2.0 model (`.glb` or `.gltf` bytes).
+///
+/// `name` names the model in errors. External buffers are looked up in `assets` by their
+/// percent-decoded relative URI (so a buffer `"my%20mesh.bin"` needs an upload called
+/// `my mesh.bin`). The total triangle count over every primitive instance must not exceed
+/// `limits.max_triangles`, and the total vertex count not three times that; both are checked
+/// before any buffer is decoded.
+///
+/// # Errors
+///
+/// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFormat`]: the bytes are neither GLB
+///   nor JSON, a GLB version other than 2, a sparse accessor, or an unsupported required
+///   extension.
+/// * [`Error::Decode`] with [`DecodeErrorKind::Malformed`]: anything inconsistent (truncated
+///   GLB, invalid JSON or glTF, a forbidden or badly encoded URI, a range past its buffer, an
+///   attribute of the wrong type, an index out of range, a bad hierarchy), naming what is wrong.
+/// * [`Error::MissingAsset`]: a buffer URI names an upload that was not supplied; the pointer
+///   is the glTF field, `/buffers/{i}/uri`.
+/// * [`Error::Limit`]: too many triangles (`what` = "triangles in glTF") or vertices
+///   ("vertices in glTF"), with an empty pointer for the caller to fill in.
+pub fn import(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) -> Result<Vec<GltfPrimitive>> {
+    let (json_bytes, bin) = split(name, bytes)?;
+    let root = parse_json(name, json_bytes)?;
+    let importer = Importer { name, root: &root, buffers: Vec::new() };
+    let instances = importer.instances()?;
+
+    // Counts from the declared accessor counts, before anything is read or allocated.
+    let mut mesh_counts = vec![None; root.meshes.len()];
+    let (mut triangles, mut vertices) = (0u64, 0u64);
+    for &(mesh, _) in &instances {
+        let slot = mesh_counts
+            .get_mut(mesh)
+            .ok_or_else(|| importer.malformed(format!("mesh {mesh} does not exist")))?;
+        let (t, v) = match *slot {
+            Some(counts) => counts,
+            None => *slot.insert(importer.mesh_counts(mesh)?),
+        };
+        triangles = triangles.saturating_add(t);
+        vertices = vertices.saturating_add(v);
+    }
+    if triangles > limits.max_triangles {
+        return Err(Error::Limit {
+            pointer: String::new(),
+            what: "triangles in glTF",
+            actual: triangles,
+            limit: limits.max_triangles,
+        });
+    }
+    let max_vertices = limits.max_triangles.saturating_mul(3);
+    if vertices > max_vertices {
+        return Err(Error::Limit {
+            pointer: String::new(),
+            what: "vertices in glTF",
+            actual: vertices,
+            limit: max_vertices,
+        });
+    }
+
+    let buffers = resolve_buffers(name, &root, bin, assets)?;
+    let importer = Importer { buffers, ..importer };
+    let mut decoded: Vec<Option<Vec<(Mesh, GltfMaterial)>>> = vec![None; root.meshes.len()];
+    let mut out = Vec::new();
+    for (mesh, transform) in instances {
+        let Some(slot) = decoded.get_mut(mesh) else {
+            return Err(importer.malformed(format!("mesh {mesh} does not exist")));
+        };
+        let primitives = match slot {
+            Some(p) => p,
+            None => slot.insert(importer.mesh(mesh)?),
+        };
+        for (mesh, material) in primitives.iter() {
+            out.push(GltfPrimitive { mesh: mesh.clone(), transform, material: material.clone() });
+        }
+    }
+    Ok(out)
+}
+
+// ------------------------------------------------------------------------------------ framing
+
+fn malformed(name: &str, message: impl Into<String>) -> Error {
+    Error::decode(name, DecodeErrorKind::Malformed, message)
+}
+
+fn unsupported(name: &str, message: impl Into<String>) -> Error {
+    Error::decode(name, DecodeErrorKind::UnsupportedFormat, message)
+}
+
+fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
+    let b: [u8; 4] = bytes.get(at..at.checked_add(4)?)?.try_into().ok()?;
+    Some(u32::from_le_bytes(b))
+}
+
+/// Splits the input into its JSON text and, for a GLB, the `BIN` chunk.
+fn split<'a>(name: &str, bytes: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>)> {
+    if bytes.starts_with(b"glTF") {
+        return split_glb(name, bytes);
+    }
+    let text = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    match text.iter().find(|b| !b.is_ascii_whitespace()) {
+        Some(b'{') => Ok((text, None)),
+        _ => Err(unsupported(name, "not glTF: neither a GLB (magic \"glTF\") nor a JSON object")),
+    }
+}
+
+fn split_glb<'a>(name: &str, bytes: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>)> {
+    let (Some(version), Some(length)) = (u32_at(bytes, 4), u32_at(bytes, 8)) else {
+        return Err(malformed(
+            name,
+            format!("truncated GLB: {} bytes, less than its 12-byte header", bytes.len()),
+        ));
+    };
+    if version != 2 {
+        return Err(unsupported(name, format!("GLB version {version}; only version 2 is supported")));
+    }
+    let length = length as usize;
+    if length > bytes.len() {
+        return Err(malformed(
+            name,
+            format!("truncated GLB: its header says {length} bytes, but there are {}", bytes.len()),
+        ));
+    }
+    // Everything past the declared length is ignored.
+    let glb = bytes.get(..length).unwrap_or(bytes);
+    let chunk = |at: usize, what: &str| -> Result<Option<([u8; 4], &'a [u8])>> {
+        if at >= glb.len() {
+            return Ok(None);
+        }
+        let (Some(len), Some(ty)) = (u32_at(glb, at), glb.get(at + 4..at + 8)) else {
+            return Err(malformed(
+                name,
+                format!("truncated GLB: the {what} chunk header at byte {at} is cut off"),
+            ));
+        };
+        let data =
+            (at + 8).checked_add(len as usize).and_then(|end| glb.get(at + 8..end)).ok_or_else(|| {
+                malformed(
+                    name,
+                    format!(
+                        "truncated GLB: the {what} chunk at byte {at} says {len} bytes, \
+                         but only {} remain",
+                        glb.len().saturating_sub(at + 8)
+                    ),
+                )
+            })?;
+        let ty: [u8; 4] = ty.try_into().unwrap_or([0; 4]);
+        Ok(Some((ty, data)))
+    };
+    let Some((ty, json)) = chunk(12, "JSON")? else {
+        return Err(malformed(name, "GLB has no JSON chunk"));
+    };
+    if &ty != b"JSON" {
+        return Err(malformed(name, "GLB's first chunk is not JSON"));
+    }
+    // The BIN chunk, if any, comes second; later chunks are skipped (the spec says ignore
+    // unknown chunk types). A trailing fragment shorter than a chunk header is padding.
+    let next = 20 + json.len();
+    let bin = if glb.len().saturating_sub(next) >= 8 {
+        match chunk(next, "second")? {
+            Some((ty, data)) if &ty == b"BIN\0" => Some(data),
+            _ => None,
+        }
+    } else {
+        None
+    };
+    Ok((json, bin))
+}
+
+/// Deserialises and validates the glTF JSON.
+fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
+    let root =
+        json::Root::from_slice(text).map_err(|e| malformed(name, format!("invalid glTF JSON: {e}")))?;
+    for ext in &root.extensions_required {
+        if !SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext.as_str()) {
+            return Err(unsupported(
+                name,
+                format!("the model requires the glTF extension {ext}, which is not supported"),
+            ));
+        }
+    }
+    // gltf-json's validator indexes `accessors[POSITION]` unchecked: check every attribute
+    // index first.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &prim.attributes {
+                if accessor.value() >= root.accessors.len() {
+                    return Err(malformed(
+                        name,
+                        format!(
+                            "/meshes/{m}/primitives/{p}/attributes/{}: accessor {} does not \
+                             exist (there are {})",
+                            semantic_name(semantic),
+                            accessor.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(root).map_err(|e| match e {
+        gltf::Error::Validation(errors) => {
+            let mut message = String::from("invalid glTF:");
+            for (path, error) in errors.iter().take(5) {
+                let _ = write!(message, " {path}: {error};");
+            }
+            if errors.len() > 5 {
+                let _ = write!(message, " and {} more", errors.len() - 5);
+            }
+            malformed(name, message.trim_end_matches(';'))
+        }
+        other => malformed(name, format!("invalid glTF: {other}")),
+    })?;
+    Ok(document.into_json())
+}
+
+fn semantic_name(semantic: &Checked<Semantic>) -> String {
+    match semantic {
+        Checked::Valid(s) => s.to_string(),
+        Checked::Invalid => "(invalid)".into(),
+    }
+}
+
+// ------------------------------------------------------------------------------------ buffers
+
+/// A URI for messages: data URIs can be megabytes long.
+fn show_uri(uri: &str) -> String {
+    const MAX: usize = 64;
+    if uri.chars().count() <= MAX {
+        format!("{uri:?}")
+    } else {
+        format!("{:?}...", uri.chars().take(MAX).collect::<String>())
+    }
+}
+
+fn resolve_buffers<'a>(
+    name: &str,
+    root: &json::Root,
+    bin: Option<&'a [u8]>,
+    assets: &'a Assets,
+) -> Result<Vec<Cow<'a, [u8]>>> {
+    let mut out = Vec::with_capacity(root.buffers.len());
+    for (i, buffer) in root.buffers.iter().enumerate() {
+        let data: Cow<'a, [u8]> = match (&buffer.uri, bin) {
+            (Some(uri), _) => resolve_uri(name, i, uri, assets)?,
+            (None, Some(bin)) if i == 0 => Cow::Borrowed(bin),
+            (None, _) => {
+                return Err(malformed(
+                    name,
+                    format!("buffer {i} has no uri, and only buffer 0 of a GLB can use its BIN chunk"),
+                ));
+            }
+        };
+        let declared = usize::try_from(buffer.byte_length.0).unwrap_or(usize::MAX);
+        if declared > data.len() {
+            return Err(malformed(
+                name,
+                format!(
+                    "buffer {i} declares byteLength {} but its data has only {} bytes",
+                    buffer.byte_length.0,
+                    data.len()
+                ),
+            ));
+        }
+        out.push(match data {
+            Cow::Borrowed(d) => Cow::Borrowed(d.get(..declared).unwrap_or(d)),
+            Cow::Owned(mut d) => {
+                d.truncate(declared);
+                Cow::Owned(d)
+            }
+        });
+    }
+    Ok(out)
+}
+
+/// Resolves buffer `i`'s URI: a base64 `data:` URI, or the relative name of an upload.
+fn resolve_uri<'a>(name: &str, i: usize, uri: &str, assets: &'a Assets) -> Result<Cow<'a, [u8]>> {
+    let bad = |why: &str| malformed(name, format!("buffer {i} uri {}: {why}", show_uri(uri)));
+    if uri.len() >= 5 && uri.get(..5).is_some_and(|s| s.eq_ignore_ascii_case("data:")) {
+        let rest = uri.get(5..).unwrap_or("");
+        let Some((meta, payload)) = rest.split_once(',') else {
+            return Err(bad("a data URI needs a ',' before its data"));
+        };
+        let meta = meta.to_ascii_lowercase();
+        let Some(media_type) = meta.strip_suffix(";base64") else {
+            return Err(bad("only base64 data URIs are supported"));
+        };
+        if !matches!(media_type, "application/octet-stream" | "application/gltf-buffer" | "") {
+            return Err(bad("a buffer data URI must be application/octet-stream or application/gltf-buffer"));
+        }
+        let engine = base64::engine::GeneralPurpose::new(
+            &base64::alphabet::STANDARD,
+            base64::engine::GeneralPurposeConfig::new()
+                .with_decode_padding_mode(base64::engine::DecodePaddingMode::Indifferent),
+        );
+        return engine.decode(payload).map(Cow::Owned).map_err(|e| bad(&format!("invalid base64: {e}")));
+    }
+    let asset = relative_asset_name(uri).map_err(bad)?;
+    match assets.get(&asset) {
+        Some(bytes) => Ok(Cow::Borrowed(bytes)),
+        None => Err(Error::MissingAsset { name: asset, pointer: format!("/buffers/{i}/uri") }),
+    }
+}
+
+/// The upload a relative URI reference names: percent-decoded, `.` segments dropped.
+/// Anything that could mean "somewhere else" is refused, before and after decoding.
+fn relative_asset_name(uri: &str) -> std::result::Result<String, &'static str> {
+    fn check(path: &str) -> std::result::Result<(), &'static str> {
+        if path.is_empty() {
+            return Err("an empty URI names no upload");
+        }
+        if path.starts_with('/') {
+            return Err("absolute paths are not allowed; name an uploaded file");
+        }
+        if path.contains('\\') {
+            return Err("backslashes are not allowed in URIs");
+        }
+        if path.split('/').next().is_some_and(|first| first.contains(':')) {
+            return Err("only data: URIs and relative names of uploaded files are allowed");
+        }
+        if path.split('/').any(|segment| segment == "..") {
+            return Err("'..' segments are not allowed");
+        }
+        if path.chars().any(char::is_control) {
+            return Err("control characters are not allowed in URIs");
+        }
+        Ok(())
+    }
+    check(uri)?;
+    if uri.contains(['?', '#']) {
+        return Err("queries and fragments are not allowed in buffer URIs");
+    }
+    let bytes = uri.as_bytes();
+    for (at, _) in uri.match_indices('%') {
+        let hex = bytes.get(at + 1..at + 3);
+        if !hex.is_some_and(|h| h.iter().all(u8::is_ascii_hexdigit)) {
+            return Err("malformed percent-encoding (a '%' must be followed by two hex digits)");
+        }
+    }
+    let decoded = percent_encoding::percent_decode_str(uri)
+        .decode_utf8()
+        .map_err(|_| "its percent-encoding does not decode to UTF-8")?;
+    check(&decoded)?;
+    let segments: Vec<&str> = decoded.split('/').filter(|s| *s != ".").collect();
+    if segments.iter().any(|s| s.is_empty()) {
+        return Err("empty path segments are not allowed");
+    }
+    Ok(segments.join("/"))
+}
+
+// ---------------------------------------------------------------------------------- accessors
+
+/// A checked window on one accessor's bytes: element `e` starts at `e * stride` in `data`,
+/// and every element's `elem` bytes lie inside `data`.
+struct AccessorData<'a> {
+    index: usize,
+    data: &'a [u8],
+    stride: usize,
+    count: usize,
+    component: ComponentType,
+    ty: Type,
+    normalized: bool,
+}
+
+impl AccessorData<'_> {
+    /// Bytes `[at, at + N)` of element `e`'s component `c` (never out of range once built).
+    fn bytes<const N: usize>(&self, e: usize, c: usize) -> Option<[u8; N]> {
+        let at = e.checked_mul(self.stride)?.checked_add(c.checked_mul(N)?)?;
+        self.data.get(at..at.checked_add(N)?)?.try_into().ok()
+    }
+
+    /// Component `c` of element `e` as a float, normalising integer types if flagged.
+    fn float(&self, e: usize, c: usize) -> Option<f32> {
+        Some(match (self.component, self.normalized) {
+            (ComponentType::F32, _) => f32::from_le_bytes(self.bytes::<4>(e, c)?),
+            (ComponentType::U8, true) => f32::from(self.bytes::<1>(e, c)?[0]) / 255.0,
+            (ComponentType::U16, true) => f32::from(u16::from_le_bytes(self.bytes::<2>(e, c)?)) / 65535.0,
+            _ => return None,
+        })
+    }
+
+    /// Component 0 of element `e` as an unsigned integer (indices).
+    fn uint(&self, e: usize) -> Option<u32> {
+        Some(match self.component {
+            ComponentType::U8 => u32::from(self.bytes::<1>(e, 0)?[0]),
+            ComponentType::U16 => u32::from(u16::from_le_bytes(self.bytes::<2>(e, 0)?)),
+            ComponentType::U32 => u32::from_le_bytes(self.bytes::<4>(e, 0)?),
+            _ => return None,
+        })
+    }
+}
+
+fn type_name(ty: Type) -> &'static str {
+    match ty {
+        Type::Scalar => "SCALAR",
+        Type::Vec2 => "VEC2",
+        Type::Vec3 => "VEC3",
+        Type::Vec4 => "VEC4",
+        Type::Mat2 => "MAT2",
+        Type::Mat3 => "MAT3",
+        Type::Mat4 => "MAT4",
+    }
+}
+
+fn component_name(component: ComponentType, normalized: bool) -> &'static str {
+    match (component, normalized) {
+        (ComponentType::F32, _) => "FLOAT",
+        (ComponentType::U8, false) => "UNSIGNED_BYTE",
+        (ComponentType::U8, true) => "normalized UNSIGNED_BYTE",
+        (ComponentType::U16, false) => "UNSIGNED_SHORT",
+        (ComponentType::U16, true) => "normalized UNSIGNED_SHORT",
+        (ComponentType::U32, _) => "UNSIGNED_INT",
+        (ComponentType::I8, _) => "BYTE",
+        (ComponentType::I16, _) => "SHORT",
+    }
+}
+
+// ----------------------------------------------------------------------------------- importer
+
+struct Importer<'a> {
+    name: &'a str,
+    root: &'a json::Root,
+    buffers: Vec<Cow<'a, [u8]>>,
+}
+
+impl<'a> Importer<'a> {
+    fn malformed(&self, message: impl Into<String>) -> Error {
+        malformed(self.name, message)
+    }
+
+    // ------------------------------------------------------------------------------ hierarchy
+
+    /// Every (mesh, world transform) the scene draws, depth-first, parents first.
+    fn instances(&self) -> Result<Vec<(usize, Mat4)>> {
+        let nodes = &self.root.nodes;
+        let roots: Vec<usize> = match (&self.root.scene, self.root.scenes.first()) {
+            (Some(scene), _) => self
+                .root
+                .scenes
+                .get(scene.value())
+                .ok_or_else(|| self.malformed(format!("scene {} does not exist", scene.value())))?
+                .nodes
+                .iter()
+                .map(|n| n.value())
+                .collect(),
+            (None, Some(first)) => first.nodes.iter().map(|n| n.value()).collect(),
+            (None, None) => {
+                let mut is_child = vec![false; nodes.len()];
+                for child in nodes.iter().flat_map(|n| n.children.iter().flatten()) {
+                    if let Some(flag) = is_child.get_mut(child.value()) {
+                        *flag = true;
+                    }
+                }
+                (0..nodes.len()).filter(|&n| !is_child.get(n).copied().unwrap_or(true)).collect()
+            }
+        };
+        let mut visited = vec![false; nodes.len()];
+        let mut stack: Vec<(usize, Mat4, usize)> =
+            roots.iter().rev().map(|&n| (n, Mat4::IDENTITY, 1)).collect();
+        let mut out = Vec::new();
+        while let Some((index, parent, depth)) = stack.pop() {
+            if depth > MAX_NODE_DEPTH {
+                return Err(self.malformed(format!(
+                    "the node hierarchy is deeper than {MAX_NODE_DEPTH} levels (at node {index})"
+                )));
+            }
+            let (Some(node), Some(seen)) = (nodes.get(index), visited.get_mut(index)) else {
+                return Err(self.malformed(format!("node {index} does not exist")));
+            };
+            if std::mem::replace(seen, true) {
+                return Err(self.malformed(format!(
+                    "node {index} is reached twice: the node hierarchy has a cycle, or a node \
+                     with two parents"
+                )));
+            }
+            let world = parent * self.local_transform(index, node)?;
+            if !world.is_finite() {
+                return Err(self.malformed(format!("node {index}'s world transform is not finite")));
+            }
+            if let Some(mesh) = &node.mesh {
+                out.push((mesh.value(), world));
+            }
+            for child in node.children.iter().flatten().rev() {
+                stack.push((child.value(), world, depth + 1));
+            }
+        }
+        Ok(out)
+    }
+
+    fn local_transform(&self, index: usize, node: &json::scene::Node) -> Result<Mat4> {
+        let local = match node.matrix {
+            Some(m) => Mat4::from_cols_array(&m),
+            None => {
+                let rotation = Quat::from_array(node.rotation.map(|r| r.0).unwrap_or([0.0, 0.0, 0.0, 1.0]));
+                let length = rotation.length();
+                if !(length.is_finite() && length > 0.0) {
+                    return Err(self.malformed(format!("node {index}'s rotation is not a unit quaternion")));
+                }
+                Mat4::from_scale_rotation_translation(
+                    Vec3::from_array(node.scale.unwrap_or([1.0; 3])),
+                    rotation / length,
+                    Vec3::from_array(node.translation.unwrap_or([0.0; 3])),
+                )
+            }
+        };
+        if !local.is_finite() {
+            return Err(self.malformed(format!("node {index}'s transform is not finite")));
+        }
+        Ok(local)
+    }
+
+    // -------------------------------------------------------------------------------- counting
+
+    fn mesh_json(&self, mesh: usize) -> Result<&'a json::Mesh> {
+        self.root.meshes.get(mesh).ok_or_else(|| self.malformed(format!("mesh {mesh} does not exist")))
+    }
+
+    fn accessor_json(&self, index: usize, role: &str) -> Result<&'a json::Accessor> {
+        self.root
+            .accessors
+            .get(index)
+            .ok_or_else(|| self.malformed(format!("{role} accessor {index} does not exist")))
+    }
+
+    fn mode(&self, mesh: usize, p: usize, prim: &json::mesh::Primitive) -> Result<Mode> {
+        match prim.mode {
+            Checked::Valid(mode) => Ok(mode),
+            Checked::Invalid => Err(self.malformed(format!("mesh {mesh} primitive {p} has an invalid mode"))),
+        }
+    }
+
+    fn position_index(&self, mesh: usize, p: usize, prim: &json::mesh::Primitive) -> Result<usize> {
+        prim.attributes
+            .get(&Checked::Valid(Semantic::Positions))
+            .map(|a| a.value())
+            .ok_or_else(|| self.malformed(format!("mesh {mesh} primitive {p} has no POSITION")))
+    }
+
+    /// Upper bounds on the (triangles, vertices) one instance of `mesh` draws, from the
+    /// declared counts alone.
+    fn mesh_counts(&self, mesh: usize) -> Result<(u64, u64)> {
+        let (mut triangles, mut vertices) = (0u64, 0u64);
+        for (p, prim) in self.mesh_json(mesh)?.primitives.iter().enumerate() {
+            let vertex_count = self.accessor_json(self.position_index(mesh, p, prim)?, "POSITION")?.count.0;
+            let element_count = match &prim.indices {
+                Some(i) => self.accessor_json(i.value(), "indices")?.count.0,
+                None => vertex_count,
+            };
+            let t = match self.mode(mesh, p, prim)? {
+                Mode::Triangles => element_count / 3,
+                Mode::TriangleStrip | Mode::TriangleFan => element_count.saturating_sub(2),
+                Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => 0,
+            };
+            if t > 0 {
+                triangles = triangles.saturating_add(t);
+                vertices = vertices.saturating_add(vertex_count);
+            }
+        }
+        Ok((triangles, vertices))
+    }
+
+    // -------------------------------------------------------------------------------- decoding
+
+    /// Checks accessor `index`'s ranges and gives a window on its bytes.
+    fn accessor(&self, index: usize, role: &str) -> Result<AccessorData<'_>> {
+        let acc = self.accessor_json(index, role)?;
+        let what = format!("{role} accessor {index}");
+        if acc.sparse.is_some() {
+            return Err(unsupported(
+                self.name,
+                format!("{what} is sparse; sparse accessors are not supported"),
+            ));
+        }
+        let (Checked::Valid(component), Checked::Valid(ty)) = (&acc.component_type, &acc.type_) else {
+            return Err(self.malformed(format!("{what} has an invalid componentType or type")));
+        };
+        let component = component.0;
+        let ty = *ty;
+        let Some(view_index) = acc.buffer_view.map(|v| v.value()) else {
+            return Err(self.malformed(format!("{what} has no bufferView")));
+        };
+        let view = self
+            .root
+            .buffer_views
+            .get(view_index)
+            .ok_or_else(|| self.malformed(format!("{what}: bufferView {view_index} does not exist")))?;
+        let buffer_index = view.buffer.value();
+        let buffer = self.buffers.get(buffer_index).ok_or_else(|| {
+            self.malformed(format!("bufferView {view_index}: buffer {buffer_index} does not exist"))
+        })?;
+        let view_offset = view.byte_offset.map_or(0, |o| o.0);
+        let view_length = view.byte_length.0;
+        let view_data = view_offset
+            .checked_add(view_length)
+            .and_then(|end| {
+                let (start, end) = (usize::try_from(view_offset).ok()?, usize::try_from(end).ok()?);
+                buffer.get(start..end)
+            })
+            .ok_or_else(|| {
+                self.malformed(format!(
+                    "bufferView {view_index} (bytes {view_offset}..{}) runs past the end of \
+                     buffer {buffer_index} ({} bytes)",
+                    view_offset.saturating_add(view_length),
+                    buffer.len()
+                ))
+            })?;
+
+        let element = component.size() * ty.multiplicity();
+        let stride = view.byte_stride.map_or(element, |s| s.0);
+        if stride < element {
+            return Err(self.malformed(format!(
+                "{what}: bufferView {view_index}'s byteStride {stride} is less than the \
+                 {element}-byte element"
+            )));
+        }
+        let count = acc.count.0;
+        let offset = acc.byte_offset.map_or(0, |o| o.0);
+        let needed = match count {
+            0 => Some(offset),
+            n => (n - 1)
+                .checked_mul(stride as u64)
+                .and_then(|x| x.checked_add(element as u64))
+                .and_then(|x| x.checked_add(offset)),
+        };
+        let fits = needed.is_some_and(|needed| needed <= view_data.len() as u64);
+        let (Some(data), true, Ok(count)) =
+            (usize::try_from(offset).ok().and_then(|o| view_data.get(o..)), fits, usize::try_from(count))
+        else {
+            return Err(self.malformed(format!(
+                "{what} ({count} elements of {element} bytes, stride {stride}, at offset \
+                 {offset}) runs past the end of bufferView {view_index} ({} bytes)",
+                view_data.len()
+            )));
+        };
+        Ok(AccessorData { index, data, stride, count, component, ty, normalized: acc.normalized })
+    }
+
+    /// Reads an `N`-component float attribute of `vertices` elements. `types` are the
+    /// accepted element types, `components` the accepted (component type, normalized) pairs.
+    fn floats<const N: usize>(
+        &self,
+        acc: &AccessorData<'_>,
+        role: &str,
+        vertices: usize,
+        components: &[(ComponentType, bool)],
+    ) -> Result<Vec<[f32; N]>> {
+        let what = format!("{role} accessor {}", acc.index);
+        let is_float = acc.component == ComponentType::F32;
+        let accepted =
+            components.iter().any(|&(c, n)| c == acc.component && (is_float || n == acc.normalized));
+        if acc.ty.multiplicity() != N || acc.ty == Type::Mat2 || !accepted {
+            let allowed: Vec<&str> = components.iter().map(|&(c, n)| component_name(c, n)).collect();
+            return Err(self.malformed(format!(
+                "{what} is {} {}; expected VEC{N} of {}",
+                component_name(acc.component, acc.normalized),
+                type_name(acc.ty),
+                allowed.join(" or ")
+            )));
+        }
+        if acc.count != vertices {
+            return Err(
+                self.malformed(format!("{what} has {} elements but POSITION has {vertices}", acc.count))
+            );
+        }
+        let mut out = Vec::with_capacity(acc.count);
+        for e in 0..acc.count {
+            let mut v = [0.0f32; N];
+            for (c, slot) in v.iter_mut().enumerate() {
+                *slot = acc
+                    .float(e, c)
+                    .ok_or_else(|| self.malformed(format!("{what}: element {e} cannot be read")))?;
+                if !slot.is_finite() {
+                    return Err(self.malformed(format!("{what}: element {e} is not finite")));
+                }
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// Reads the index list of a primitive with `vertices` vertices, checking every index.
+    fn indices(&self, index: usize, vertices: usize) -> Result<Vec<u32>> {
+        let acc = self.accessor(index, "indices")?;
+        let what = format!("indices accessor {index}");
+        let ok_type = matches!(acc.component, ComponentType::U8 | ComponentType::U16 | ComponentType::U32);
+        if acc.ty != Type::Scalar || !ok_type || acc.normalized {
+            return Err(self.malformed(format!(
+                "{what} is {} {}; expected SCALAR UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
+                component_name(acc.component, acc.normalized),
+                type_name(acc.ty)
+            )));
+        }
+        let mut out = Vec::with_capacity(acc.count);
+        for e in 0..acc.count {
+            let i =
+                acc.uint(e).ok_or_else(|| self.malformed(format!("{what}: element {e} cannot be read")))?;
+            if i as usize >= vertices {
+                return Err(self.malformed(format!(
+                    "{what}: index {i} (element {e}) is out of range for {vertices} vertices"
+                )));
+            }
+            out.push(i);
+        }
+        Ok(out)
+    }
+
+    /// Decodes every drawn primitive of `mesh` with its material.
+    fn mesh(&self, mesh: usize) -> Result<Vec<(Mesh, GltfMaterial)>> {
+        let mut out = Vec::new();
+        for (p, prim) in self.mesh_json(mesh)?.primitives.iter().enumerate() {
+            let mode = self.mode(mesh, p, prim)?;
+            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+                continue;
+            }
+            let decoded = self.primitive(mode, prim).map_err(|e| match e {
+                Error::Decode { name, kind, message } => {
+                    Error::Decode { name, kind, message: format!("mesh {mesh} primitive {p}: {message}") }
+                }
+                other => other,
+            })?;
+            if let Some(decoded) = decoded {
+                out.push((decoded, self.material(prim)?));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Decodes one triangle primitive; `None` if it has no triangles.
+    fn primitive(&self, mode: Mode, prim: &json::mesh::Primitive) -> Result<Option<Mesh>> {
+        let attribute =
+            |semantic: Semantic| prim.attributes.get(&Checked::Valid(semantic)).map(|a| a.value());
+        let float_only = &[(ComponentType::F32, false)][..];
+        let float_or_unorm =
+            &[(ComponentType::F32, false), (ComponentType::U8, true), (ComponentType::U16, true)][..];
+
+        let position_index =
+            attribute(Semantic::Positions).ok_or_else(|| self.malformed("no POSITION attribute"))?;
+        let positions = self.accessor(position_index, "POSITION")?;
+        let vertices = positions.count;
+        if u32::try_from(vertices).is_err() {
+            return Err(self.malformed(format!("{vertices} vertices is more than 2^32")));
+        }
+        let mut mesh = Mesh {
+            positions: self
+                .floats::<3>(&positions, "POSITION", vertices, float_only)?
+                .into_iter()
+                .map(Vec3::from_array)
+                .collect(),
+            ..Mesh::default()
+        };
+
+        let elements = match &prim.indices {
+            Some(i) => self.indices(i.value(), vertices)?,
+            None => (0..vertices as u32).collect(),
+        };
+        mesh.indices = triangulate(mode, elements).map_err(|m| self.malformed(m))?;
+        if mesh.indices.is_empty() {
+            return Ok(None);
+        }
+
+        match attribute(Semantic::Normals) {
+            Some(i) => {
+                let acc = self.accessor(i, "NORMAL")?;
+                mesh.normals = self
+                    .floats::<3>(&acc, "NORMAL", vertices, float_only)?
+                    .into_iter()
+                    .map(|n| Vec3::from_array(n).normalize_or(Vec3::Y))
+                    .collect();
+            }
+            None => mesh.generate_normals(),
+        }
+        if let Some(i) = attribute(Semantic::TexCoords(0)) {
+            let acc = self.accessor(i, "TEXCOORD_0")?;
+            mesh.uvs = self
+                .floats::<2>(&acc, "TEXCOORD_0", vertices, float_or_unorm)?
+                .into_iter()
+                .map(Vec2::from_array)
+                .collect();
+        }
+        if let Some(i) = attribute(Semantic::Tangents) {
+            let acc = self.accessor(i, "TANGENT")?;
+            mesh.tangents = self
+                .floats::<4>(&acc, "TANGENT", vertices, float_only)?
+                .into_iter()
+                .map(|t| {
+                    let xyz = Vec3::new(t[0], t[1], t[2]).normalize_or(Vec3::X);
+                    xyz.extend(if t[3] < 0.0 { -1.0 } else { 1.0 })
+                })
+                .collect();
+        }
+        if let Some(i) = attribute(Semantic::Colors(0)) {
+            let acc = self.accessor(i, "COLOR_0")?;
+            mesh.colors = if acc.ty == Type::Vec3 {
+                self.floats::<3>(&acc, "COLOR_0", vertices, float_or_unorm)?
+                    .into_iter()
+                    .map(|c| Vec3::from_array(c).extend(1.0))
+                    .collect()
+            } else {
+                self.floats::<4>(&acc, "COLOR_0", vertices, float_or_unorm)?
+                    .into_iter()
+                    .map(Vec4::from_array)
+                    .collect()
+            };
+        }
+        mesh.check().map_err(|m| self.malformed(m))?;
+        Ok(Some(mesh))
+    }
+
+    fn material(&self, prim: &json::mesh::Primitive) -> Result<GltfMaterial> {
+        let Some(index) = prim.material.map(|m| m.value()) else {
+            return Ok(GltfMaterial::default());
+        };
+        let m = self
+            .root
+            .materials
+            .get(index)
+            .ok_or_else(|| self.malformed(format!("material {index} does not exist")))?;
+        let base_color = Vec4::from_array(m.pbr_metallic_roughness.base_color_factor.0);
+        if !base_color.is_finite() {
+            return Err(self.malformed(format!("material {index}'s baseColorFactor is not finite")));
+        }
+        Ok(GltfMaterial {
+            base_color,
+            unlit: m.extensions.as_ref().is_some_and(|e| e.unlit.is_some()),
+            double_sided: m.double_sided,
+            name: m.name.clone(),
+        })
+    }
+}
+
+/// Converts a primitive's element list to a triangle list (see the module docs).
+fn triangulate(mode: Mode, elements: Vec<u32>) -> std::result::Result<Vec<u32>, String> {
+    let degenerate = |t: &[u32; 3]| t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
+    match mode {
+        Mode::Triangles => {
+            if !elements.len().is_multiple_of(3) {
+                return Err(format!("{} triangle-list indices is not a multiple of 3", elements.len()));
+            }
+            Ok(elements)
+        }
+        Mode::TriangleStrip => Ok(elements
+            .windows(3)
+            .enumerate()
+            .filter_map(|(i, w)| match *w {
+                [a, b, c] if i % 2 == 0 => Some([a, b, c]),
+                [a, b, c] => Some([b, a, c]),
+                _ => None,
+            })
+            .filter(|t| !degenerate(t))
+            .flatten()
+            .collect()),
+        Mode::TriangleFan => {
+            let Some((&first, rest)) = elements.split_first() else {
+                return Ok(Vec::new());
+            };
+            Ok(rest
+                .windows(2)
+                .filter_map(|w| match *w {
+                    [a, b] => Some([first, a, b]),
+                    _ => None,
+                })
+                .filter(|t| !degenerate(t))
+                .flatten()
+                .collect())
+        }
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => Ok(Vec::new()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::{Value, json};
+
+    const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+    fn bytes_of(floats: &[[f32; 3]]) -> Vec<u8> {
+        floats.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
+    }
+
+    fn data_uri(bytes: &[u8]) -> String {
+        format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(bytes)
+        )
+    }
+
+    /// A one-primitive glTF whose buffer 0 is `bin` (positions at 0, then `extra` bytes),
+    /// with a POSITION accessor over `vertices` vertices.
+    fn document(bin: &[u8], vertices: usize) -> Value {
+        json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "accessors": [{
+                "bufferView": 0, "componentType": 5126, "count": vertices, "type": "VEC3",
+                "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]
+            }],
+            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": vertices * 12}],
+            "buffers": [{"byteLength": bin.len(), "uri": data_uri(bin)}]
+        })
+    }
+
+    fn run(doc: &Value) -> Result<Vec<GltfPrimitive>> {
+        run_with(doc, &Assets::new(), &Limits::default())
+    }
+
+    fn run_with(doc: &Value, assets: &Assets, limits: &Limits) -> Result<Vec<GltfPrimitive>> {
+        import("model.gltf", &serde_json::to_vec(doc).unwrap(), assets, limits)
+    }
+
+    fn glb(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
+        let pad = |v: &mut Vec<u8>, with: u8| {
+            while v.len() % 4 != 0 {
+                v.push(with);
+            }
+        };
+        let mut j = json.to_vec();
+        pad(&mut j, b' ');
+        let mut out = b"glTF".to_vec();
+        out.extend(2u32.to_le_bytes());
+        out.extend(0u32.to_le_bytes());
+        out.extend((j.len() as u32).to_le_bytes());
+        out.extend(b"JSON");
+        out.extend(&j);
+        if let Some(bin) = bin {
+            let mut b = bin.to_vec();
+            pad(&mut b, 0);
+            out.extend((b.len() as u32).to_le_bytes());
+            out.extend(b"BIN\0");
+            out.extend(&b);
+        }
+        let len = out.len() as u32;
+        out[8..12].copy_from_slice(&len.to_le_bytes());
+        out
+    }
+
+    /// The error message of a Malformed decode error, failing otherwise.
+    fn malformed_message(r: Result<Vec<GltfPrimitive>>) -> String {
+        match r {
+            Err(Error::Decode { kind: DecodeErrorKind::Malformed, message, .. }) => message,
+            other => panic!("expected a Malformed error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn triangle_with_generated_normals_and_default_material() {
+        let doc = document(&bytes_of(&TRIANGLE), 3);
+        let prims = run(&doc).unwrap();
+        assert_eq!(prims.len(), 1);
+        let p = &prims[0];
+        assert_eq!(p.mesh.positions, TRIANGLE.map(Vec3::from_array).to_vec());
+        assert_eq!(p.mesh.indices, vec![0, 1, 2]);
+        assert!(p.mesh.normals.iter().all(|&n| (n - Vec3::Z).length() < 1e-6));
+        assert!(p.mesh.uvs.is_empty() && p.mesh.colors.is_empty());
+        assert_eq!(p.transform, Mat4::IDENTITY);
+        assert_eq!(p.material, GltfMaterial::default());
+    }
+
+    #[test]
+    fn glb_with_bin_chunk_and_material() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["buffers"][0].as_object_mut().unwrap().remove("uri");
+        doc["meshes"][0]["primitives"][0]["material"] = json!(0);
+        doc["materials"] = json!([{
+            "name": "flat", "doubleSided": true,
+            "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1.0, 0.75]},
+            "extensions": {"KHR_materials_unlit": {}}
+        }]);
+        doc["extensionsUsed"] = json!(["KHR_materials_unlit"]);
+        let bytes = glb(&serde_json::to_vec(&doc).unwrap(), Some(&bytes_of(&TRIANGLE)));
+        let prims = import("m.glb", &bytes, &Assets::new(), &Limits::default()).unwrap();
+        let m = &prims[0].material;
+        assert_eq!(m.base_color, Vec4::new(0.5, 0.25, 1.0, 0.75));
+        assert!(m.unlit && m.double_sided);
+        assert_eq!(m.name.as_deref(), Some("flat"));
+    }
+
+    #[test]
+    fn node_transforms_compose_parent_first() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["scenes"][0]["nodes"] = json!([1]);
+        doc["nodes"] = json!([
+            {"mesh": 0, "scale": [2.0, 2.0, 2.0], "rotation": [0.0, 0.0, 0.7071068, 0.7071068]},
+            {"children": [0], "translation": [10.0, 0.0, 0.0]},
+        ]);
+        let prims = run(&doc).unwrap();
+        let world = prims[0].transform;
+        // (1, 0, 0): scaled to (2, 0, 0), rotated 90° about z to (0, 2, 0), moved by +10 x.
+        let p = world.transform_point3(Vec3::X);
+        assert!((p - Vec3::new(10.0, 2.0, 0.0)).length() < 1e-5, "{p}");
+
+        doc["nodes"][1] = json!({"children": [0], "matrix":
+            [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 2.0, 3.0, 1.0]});
+        let p = run(&doc).unwrap()[0].transform.transform_point3(Vec3::ZERO);
+        assert!((p - Vec3::new(1.0, 2.0, 3.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn scene_choice_without_default_scene() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc.as_object_mut().unwrap().remove("scene");
+        doc["scenes"] = json!([{"nodes": [1]}, {"nodes": [0]}]);
+        doc["nodes"] = json!([{"mesh": 0}, {"mesh": 0, "translation": [0.0, 5.0, 0.0]}]);
+        let prims = run(&doc).unwrap();
+        assert_eq!(prims.len(), 1);
+        assert_eq!(prims[0].transform.w_axis.y, 5.0);
+        // No scenes at all: every root node, in order; a node's child is not a root.
+        doc.as_object_mut().unwrap().remove("scenes");
+        doc["nodes"] =
+            json!([{"mesh": 0}, {"mesh": 0, "children": [2]}, {"mesh": 0, "translation": [1.0, 0.0, 0.0]}]);
+        let prims = run(&doc).unwrap();
+        assert_eq!(prims.len(), 3);
+        assert_eq!(prims[2].transform.w_axis.x, 1.0);
+    }
+
+    #[test]
+    fn attributes_of_every_accepted_type() {
+        // positions (36 B) | normals (36 B) | uv u16 norm (12 B) | colour u8 norm vec4 (12 B)
+        // | tangents (48 B) | indices u8 (3 B, padded)
+        let mut bin = bytes_of(&TRIANGLE);
+        bin.extend(bytes_of(&[[0.0, 0.0, 2.0]; 3]));
+        for uv in [[0u16, 0], [65535, 0], [0, 65535]] {
+            bin.extend(uv.iter().flat_map(|c| c.to_le_bytes()));
+        }
+        bin.extend([255u8, 0, 0, 255, 0, 255, 0, 128, 0, 0, 255, 0]);
+        for _ in 0..3 {
+            bin.extend([1.0f32, 0.0, 0.0, -1.0].iter().flat_map(|f| f.to_le_bytes()));
+        }
+        bin.extend([2u8, 1, 0, 0]);
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"] = json!([
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 72, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 84, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 96, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 144, "byteLength": 3},
+        ]);
+        let acc = |view: usize, ct: u32, ty: &str, normalized: bool| {
+            json!({"bufferView": view, "componentType": ct, "count": 3, "type": ty,
+                   "normalized": normalized})
+        };
+        let accessors = doc["accessors"].as_array_mut().unwrap();
+        accessors.push(acc(1, 5126, "VEC3", false));
+        accessors.push(acc(2, 5123, "VEC2", true));
+        accessors.push(acc(3, 5121, "VEC4", true));
+        accessors.push(acc(4, 5126, "VEC4", false));
+        accessors.push(acc(5, 5121, "SCALAR", false));
+        doc["meshes"][0]["primitives"][0] = json!({
+            "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2, "COLOR_0": 3, "TANGENT": 4},
+            "indices": 5
+        });
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.indices, vec![2, 1, 0]);
+        assert_eq!(m.normals, vec![Vec3::Z; 3], "normals are normalised");
+        assert_eq!(m.uvs, vec![Vec2::ZERO, Vec2::X, Vec2::Y]);
+        assert_eq!(m.colors[0], Vec4::new(1.0, 0.0, 0.0, 1.0));
+        assert_eq!(m.colors[1], Vec4::new(0.0, 1.0, 0.0, 128.0 / 255.0));
+        assert_eq!(m.tangents, vec![Vec4::new(1.0, 0.0, 0.0, -1.0); 3]);
+    }
+
+    #[test]
+    fn strips_fans_and_skipped_modes() {
+        let quad = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let mut doc = document(&bytes_of(&quad), 4);
+        doc["meshes"][0]["primitives"][0]["mode"] = json!(5);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.indices, vec![0, 1, 2, 2, 1, 3]);
+        doc["meshes"][0]["primitives"][0]["mode"] = json!(6);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.indices, vec![0, 1, 2, 0, 2, 3]);
+        for lines in [0, 1, 2, 3] {
+            doc["meshes"][0]["primitives"][0]["mode"] = json!(lines);
+            assert!(run(&doc).unwrap().is_empty());
+        }
+    }
+
+    #[test]
+    fn external_buffer_from_assets() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["buffers"][0]["uri"] = json!("meshes/my%20tri.bin");
+        let mut assets = Assets::new();
+        assets.insert("meshes/my tri.bin", bytes_of(&TRIANGLE));
+        assert_eq!(run_with(&doc, &assets, &Limits::default()).unwrap().len(), 1);
+        doc["buffers"][0]["uri"] = json!("./meshes/./my%20tri.bin");
+        assert_eq!(run_with(&doc, &assets, &Limits::default()).unwrap().len(), 1);
+        doc["buffers"][0]["uri"] = json!("other.bin");
+        match run_with(&doc, &assets, &Limits::default()) {
+            Err(Error::MissingAsset { name, pointer }) => {
+                assert_eq!((name.as_str(), pointer.as_str()), ("other.bin", "/buffers/0/uri"));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn forbidden_uris_are_malformed() {
+        let mut assets = Assets::new();
+        // Even if an upload has that name, these are refused before any look-up.
+        for name in ["../secret.bin", "/etc/passwd", "file:///etc/passwd", "\u{FF}"] {
+            assets.insert(name, bytes_of(&TRIANGLE));
+        }
+        for uri in [
+            "%FF",
+            "%zz.bin",
+            "a%2",
+            "../secret.bin",
+            "a/../../secret.bin",
+            "%2e%2e/secret.bin",
+            "file:///etc/passwd",
+            "/etc/passwd",
+            "//host/share.bin",
+            "http://x/y.bin",
+            "C:\\data\\y.bin",
+            "c:/y.bin",
+            "a\\b.bin",
+            "x.bin?raw",
+            "a//b.bin",
+            "",
+            "data:text/plain;base64,AAAA",
+            "data:application/octet-stream,AAAA",
+            "data:application/octet-stream;base64,@@@@",
+        ] {
+            let mut doc = document(&bytes_of(&TRIANGLE), 3);
+            doc["buffers"][0]["uri"] = json!(uri);
+            let message = malformed_message(run_with(&doc, &assets, &Limits::default()));
+            assert!(message.starts_with("buffer 0 uri"), "{uri}: {message}");
+        }
+    }
+
+    #[test]
+    fn gltf_buffer_media_type_and_unpadded_base64() {
+        let bin = bytes_of(&TRIANGLE);
+        let mut doc = document(&bin, 3);
+        let b64 = base64::engine::general_purpose::STANDARD_NO_PAD.encode(&bin);
+        doc["buffers"][0]["uri"] = json!(format!("data:application/gltf-buffer;base64,{b64}"));
+        assert_eq!(run(&doc).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn ranges_are_checked() {
+        let bin = bytes_of(&TRIANGLE);
+        // A view past its buffer.
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"][0]["byteOffset"] = json!(4);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains("runs past the end of buffer 0"), "{m}");
+        // A view whose offset + length overflows.
+        doc["bufferViews"][0]["byteOffset"] = json!(u64::MAX - 4);
+        assert!(malformed_message(run(&doc)).contains("runs past the end of buffer 0"));
+        // An accessor past its view.
+        let mut doc = document(&bin, 3);
+        doc["accessors"][0]["count"] = json!(4);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains("runs past the end of bufferView 0"), "{m}");
+        // An accessor offset past its view.
+        let mut doc = document(&bin, 3);
+        doc["accessors"][0]["byteOffset"] = json!(4);
+        assert!(malformed_message(run(&doc)).contains("runs past the end of bufferView 0"));
+        // A stride below the element size.
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"][0]["byteStride"] = json!(8);
+        assert!(malformed_message(run(&doc)).contains("byteStride 8"));
+        // A buffer shorter than its byteLength.
+        let mut doc = document(&bin, 3);
+        doc["buffers"][0]["byteLength"] = json!(37);
+        assert!(malformed_message(run(&doc)).contains("byteLength 37"));
+    }
+
+    #[test]
+    fn strided_views_are_read_by_stride() {
+        // Interleaved position + 4 bytes of padding: stride 16.
+        let mut bin = Vec::new();
+        for p in TRIANGLE {
+            bin.extend(bytes_of(&[p]));
+            bin.extend([0xAA; 4]);
+        }
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"][0]["byteLength"] = json!(44);
+        doc["bufferViews"][0]["byteStride"] = json!(16);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions[2], Vec3::Y);
+    }
+
+    #[test]
+    fn huge_counts_hit_the_limit_before_any_allocation() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 0, "byteLength": 8}));
+        doc["accessors"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"bufferView": 1, "componentType": 5125, "count": 2147483648u64, "type": "SCALAR"}));
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+        match run(&doc) {
+            Err(Error::Limit { what, actual, limit, pointer }) => {
+                assert_eq!((what, actual, limit), ("triangles in glTF", 715_827_882, 8_000_000));
+                assert_eq!(pointer, "");
+            }
+            other => panic!("{other:?}"),
+        }
+        // With no triangle limit, the range check still refuses it without allocating.
+        let limits = Limits { max_triangles: u64::MAX, ..Limits::default() };
+        let m = malformed_message(run_with(&doc, &Assets::new(), &limits));
+        assert!(m.contains("2147483648 elements"), "{m}");
+        // Instancing counts: two nodes drawing one mesh count twice.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["scenes"][0]["nodes"] = json!([0, 1]);
+        doc["nodes"] = json!([{"mesh": 0}, {"mesh": 0}]);
+        let limits = Limits { max_triangles: 1, ..Limits::default() };
+        assert!(matches!(run_with(&doc, &Assets::new(), &limits), Err(Error::Limit { actual: 2, .. })));
+    }
+
+    #[test]
+    fn indices_are_checked() {
+        let mut bin = bytes_of(&TRIANGLE);
+        bin.extend([0u16, 1, 3, 0].iter().flat_map(|i| i.to_le_bytes()));
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"buffer": 0, "byteOffset": 36, "byteLength": 6}));
+        doc["accessors"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}));
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains("index 3 (element 2) is out of range for 3 vertices"), "{m}");
+        // Two indices is not a triangle list.
+        doc["accessors"][1]["count"] = json!(2);
+        assert!(malformed_message(run(&doc)).contains("not a multiple of 3"));
+    }
+
+    #[test]
+    fn wrong_attribute_types_are_named() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["accessors"][0]["componentType"] = json!(5123);
+        doc["accessors"][0]["count"] = json!(6);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains("POSITION accessor 0 is UNSIGNED_SHORT VEC3; expected VEC3 of FLOAT"), "{m}");
+    }
+
+    #[test]
+    fn bad_hierarchies() {
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["nodes"] = json!([{"mesh": 0, "children": [1]}, {"children": [0]}]);
+        assert!(malformed_message(run(&doc)).contains("reached twice"));
+        let deep: Vec<Value> =
+            (0..100).map(|i| json!({"children": [i + 1]})).chain([json!({"mesh": 0})]).collect();
+        doc["nodes"] = Value::Array(deep);
+        assert!(malformed_message(run(&doc)).contains("deeper than 64"));
+        // Exactly 64 levels is fine.
+        let ok: Vec<Value> =
+            (0..63).map(|i| json!({"children": [i + 1]})).chain([json!({"mesh": 0})]).collect();
+        doc["nodes"] = Value::Array(ok);
+        assert_eq!(run(&doc).unwrap().len(), 1);
+        doc["nodes"] = json!([{"mesh": 0, "rotation": [0.0, 0.0, 0.0, 0.0]}]);
+        assert!(malformed_message(run(&doc)).contains("rotation"));
+    }
+
+    #[test]
+    fn invalid_documents_do_not_panic() {
+        // The POSITION index gltf-json's validator would index without checking.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(7);
+        assert!(malformed_message(run(&doc)).contains("accessor 7 does not exist"));
+        // Other dangling indices are caught by validation.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["nodes"][0]["mesh"] = json!(3);
+        assert!(malformed_message(run(&doc)).contains("invalid glTF"));
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["bufferViews"][0]["buffer"] = json!(2);
+        assert!(malformed_message(run(&doc)).contains("invalid glTF"));
+        // Not JSON glTF.
+        assert!(malformed_message(run(&json!({"hello": 1}))).contains("invalid glTF JSON"));
+        let r = import("x", b"{ not json", &Assets::new(), &Limits::default());
+        assert!(malformed_message(r).contains("invalid glTF JSON"));
+        // Sparse and required extensions are unsupported, not malformed.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["accessors"][0]["sparse"] = json!({"count": 1,
+            "indices": {"bufferView": 0, "componentType": 5125}, "values": {"bufferView": 0}});
+        assert!(matches!(
+            run(&doc),
+            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, ref message, .. }) if message.contains("sparse")
+        ));
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+        doc["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
+        assert!(matches!(
+            run(&doc),
+            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, ref message, .. })
+                if message.contains("KHR_draco_mesh_compression")
+        ));
+    }
+
+    #[test]
+    fn broken_glb_framing() {
+        let json = serde_json::to_vec(&document(&bytes_of(&TRIANGLE), 3)).unwrap();
+        let good = glb(&json, None);
+        assert_eq!(import("m.glb", &good, &Assets::new(), &Limits::default()).unwrap().len(), 1);
+        let fails = |bytes: &[u8]| import("m.glb", bytes, &Assets::new(), &Limits::default()).unwrap_err();
+        for cut in [4, 11, 12, 19, 20, good.len() - 1] {
+            assert!(
+                matches!(fails(&good[..cut]), Error::Decode { kind: DecodeErrorKind::Malformed, .. }),
+                "{cut}"
+            );
+        }
+        // Header lengths below the header itself (gltf's own reader underflows on these).
+        for length in [0u32, 11, 12, 19] {
+            let mut b = good.clone();
+            b[8..12].copy_from_slice(&length.to_le_bytes());
+            assert!(matches!(fails(&b), Error::Decode { kind: DecodeErrorKind::Malformed, .. }));
+        }
+        // A JSON chunk length past the end.
+        let mut b = good.clone();
+        b[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(fails(&b), Error::Decode { kind: DecodeErrorKind::Malformed, .. }));
+        let mut b = good.clone();
+        b[4] = 1;
+        assert!(matches!(fails(&b), Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, .. }));
+        // A buffer with no uri and no BIN chunk.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["buffers"][0].as_object_mut().unwrap().remove("uri");
+        let b = glb(&serde_json::to_vec(&doc).unwrap(), None);
+        assert!(matches!(fails(&b), Error::Decode { kind: DecodeErrorKind::Malformed, .. }));
+    }
+
+    #[test]
+    fn not_gltf_is_unsupported_format() {
+        for bytes in [&b""[..], b"\x89PNG\r\n\x1a\n", b"solid cube", b"   ", b"glTX"] {
+            let e = import("x", bytes, &Assets::new(), &Limits::default()).unwrap_err();
+            assert!(matches!(e, Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, .. }), "{e}");
+        }
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        // Cheap deterministic fuzzing: mutate a valid GLB and JSON and import each.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["buffers"][0].as_object_mut().unwrap().remove("uri");
+        let json = serde_json::to_vec(&doc).unwrap();
+        let good = glb(&json, Some(&bytes_of(&TRIANGLE)));
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..4000 {
+            let mut b = good.clone();
+            for _ in 0..1 + next() % 4 {
+                let at = (next() % b.len() as u64) as usize;
+                b[at] = next() as u8;
+            }
+            let _ = import("fuzz.glb", &b, &Assets::new(), &Limits::default());
+        }
+    }
+}

@@ -1,0 +1,83 @@
+//! The layer pass: one layer's objects to premultiplied colour and depth.
+//!
+//! Vertex stage (object → clip space → fixed-point window space, in parallel per mesh), then
+//! [`crate::raster::rasterize`] with a per-tile closure that shades the tile's samples
+//! ([`crate::shade`]) and resolves them to pixels ([`crate::output::resolve`]) while the tile is
+//! hot in cache. Only the resolved pixels are ever stored at frame size.
+
+use glam::Vec4;
+use rayon::prelude::*;
+
+use super::frame::LayerImage;
+use super::prepare::{LayerPlan, Prepared};
+use crate::cancel::Cancel;
+use crate::error::Result;
+use crate::image::{DepthImage, RgbaImage};
+use crate::output::resolve::box_filter;
+use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
+use crate::shade::{ShadeContext, Surface};
+
+/// Tile side in samples, before rounding to whole pixels.
+const TILE_SAMPLES: u32 = 64;
+
+/// Renders `plan`'s objects.
+pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(LayerImage, RasterStats)> {
+    let s = p.samples_per_axis;
+    let grid = Viewport { width: p.width * s, height: p.height * s };
+    let objects: Vec<_> = plan.objects.iter().map(|&o| &p.objects[o]).collect();
+    let clips: Vec<Vec<Vec4>> = objects
+        .iter()
+        .map(|o| {
+            let mvp = (p.view_proj * o.model.as_dmat4()).as_mat4();
+            o.mesh.positions.par_iter().with_min_len(8192).map(|&v| mvp * v.extend(1.0)).collect()
+        })
+        .collect();
+    let screens: Vec<_> = clips.iter().map(|c| vertex::project(c, grid)).collect();
+    let mut draws = Vec::with_capacity(objects.len());
+    let mut surfaces = Vec::with_capacity(objects.len());
+    let mut first_id = 0u32;
+    for (k, o) in objects.iter().enumerate() {
+        draws.push(Draw {
+            clip: &clips[k],
+            screen: &screens[k],
+            indices: &o.mesh.indices,
+            cull: o.cull,
+            first_id,
+        });
+        surfaces.push(Surface {
+            mesh: &o.mesh,
+            clip: &clips[k],
+            model: o.model,
+            normal_matrix: o.normal_matrix,
+            material: o.material,
+            first_id,
+        });
+        first_id += o.mesh.triangle_count() as u32;
+    }
+    let ctx = ShadeContext {
+        surfaces: &surfaces,
+        lights: &p.lights,
+        ambient: p.ambient,
+        eye: p.eye,
+        mode: p.mode,
+        grid,
+    };
+    let tile = (TILE_SAMPLES / s).max(1) * s;
+    let (tiles, stats) = raster::rasterize(&draws, grid, tile, cancel, |vis| {
+        let samples = ctx.shade_tile(vis);
+        box_filter(&samples, vis.depth, vis.rect.w, vis.rect.h, s)
+    })?;
+    let mut color = RgbaImage::filled(p.width, p.height, [0.0; 4]);
+    let mut depth =
+        DepthImage { width: p.width, height: p.height, depth: vec![1.0; (p.width * p.height) as usize] };
+    for (rect, (c, d)) in tiles {
+        let (x0, y0, w, h) = (rect.x0 / s, rect.y0 / s, rect.w / s, rect.h / s);
+        for row in 0..h {
+            let dst = ((y0 + row) * p.width + x0) as usize;
+            let src = (row * w) as usize;
+            color.pixels[dst..dst + w as usize].copy_from_slice(&c[src..src + w as usize]);
+            depth.depth[dst..dst + w as usize].copy_from_slice(&d[src..src + w as usize]);
+        }
+    }
+    Ok((LayerImage { name: plan.name.clone(), color, depth }, stats))
+}

@@ -1,0 +1,57 @@
+//! # Passes: what a scene needs, and nothing more
+//!
+//! [`prepare`] turns a validated scene and its assets into a [`Prepared`] render: meshes built
+//! or imported (each glTF decoded once), materials and lights resolved, layers planned. That is
+//! the untimed setup of a benchmark. [`render`] then runs the passes a frame needs:
+//!
+//! - one [`layer`] pass per layer (vertex stage, raster, shade, resolve), in layer order;
+//! - the composite of the layers over the background.
+//!
+//! Passes that later work adds (shadow maps, dynamic cube maps) are further entries of the
+//! same plan, run before the passes that read them; each reports its own timing.
+
+pub mod frame;
+pub mod layer;
+pub mod prepare;
+
+pub use frame::{Frame, FrameStats, LayerImage, PassTiming};
+pub use prepare::{Drawable, LayerPlan, Prepared, prepare};
+
+use std::time::Instant;
+
+use crate::cancel::Cancel;
+use crate::composite::Operator;
+use crate::error::Result;
+use crate::image::RgbaImage;
+
+/// Renders one frame of a prepared scene.
+pub fn render(p: &Prepared, cancel: &Cancel) -> Result<Frame> {
+    cancel.check()?;
+    let mut passes = Vec::new();
+    let mut layers = Vec::with_capacity(p.layers.len());
+    let mut stats = FrameStats {
+        width: p.width,
+        height: p.height,
+        threads: rayon::current_num_threads() as u32,
+        ..Default::default()
+    };
+    for plan in &p.layers {
+        let t = Instant::now();
+        let (image, rs) = layer::render_layer(p, plan, cancel)?;
+        passes.push(PassTiming::since(plan.name.clone(), t));
+        stats.triangles_in += rs.triangles_in;
+        stats.triangles_rasterized += rs.triangles_rasterized;
+        stats.triangles_clipped += rs.triangles_clipped;
+        layers.push(image);
+        cancel.check()?;
+    }
+    let t = Instant::now();
+    // Layers stack in the order listed: the first at the bottom, each next one over it;
+    // the stack goes over the background.
+    let mut image = RgbaImage::filled(p.width, p.height, p.background);
+    for l in &layers {
+        Operator::Over.apply_into(&l.color, &mut image);
+    }
+    passes.push(PassTiming::since("composite".into(), t));
+    Ok(Frame { image, layers, passes, stats })
+}

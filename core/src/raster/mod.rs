@@ -1,0 +1,156 @@
+//! # Rasterization: clip-space triangles in, a visibility buffer out
+//!
+//! The rasterizer takes triangles whose vertices are already in homogeneous clip space
+//! (`clip = P · V · M · p`, OpenGL conventions, NDC z in [−1, 1]) and produces, tile by tile, a
+//! *visibility buffer*: for every sample the window depth (in [0, 1], 1 = nothing) and the id of
+//! the nearest triangle. It does not interpolate or shade anything; [`crate::shade`] does that
+//! per sample from the triangle id, which keeps shading cost proportional to visible samples.
+//!
+//! Stages, one module each:
+//! - [`vertex`]: clip space → fixed-point window coordinates (8 sub-pixel bits) plus outcodes.
+//! - [`clip`]: homogeneous clipping of the rare triangles that cross the near or far plane or
+//!   leave the guard band (±[`GUARD`] in NDC); the rest are never clipped.
+//! - [`setup`]: edge functions, orientation and culling, the top-left fill rule, depth plane.
+//! - [`bin`]: triangles into screen tiles, in submission order, in parallel chunks.
+//! - [`tile`]: the per-tile edge walk and depth test (LESS), in parallel over tiles.
+//!
+//! Window space is the *sample grid*: the image size times the supersampling factor per axis,
+//! x to the right, y **down** (row 0 at the top), sample (i, j) centred at (i + ½, j + ½).
+//!
+//! **Invariants.** Every sample is covered by at most one triangle of a watertight mesh (shared
+//! edges are owned by exactly one side, by the top-left rule on exact integer edge functions).
+//! The output depends only on the input and the tile size, never on the number of threads:
+//! chunks have a fixed size and each tile replays the chunks in submission order.
+
+pub mod bin;
+pub mod clip;
+pub mod setup;
+pub mod tile;
+pub mod vertex;
+
+use glam::Vec4;
+use rayon::prelude::*;
+
+use crate::cancel::Cancel;
+use crate::error::Result;
+
+pub use vertex::ScreenVertex;
+
+/// Sub-pixel precision of window coordinates.
+pub const SUBPIXEL_BITS: u32 = 8;
+/// One sample in fixed point.
+pub const ONE: i64 = 1 << SUBPIXEL_BITS;
+/// The guard band, in NDC units: triangles inside |x|, |y| ≤ GUARD·w are never clipped in x/y.
+pub const GUARD: f32 = 8.0;
+/// The id of a sample no triangle covers.
+pub const EMPTY: u32 = u32::MAX;
+/// Largest sample-grid side the fixed-point range supports.
+pub const MAX_GRID: u32 = 1 << 15;
+
+/// Which faces to discard. Front faces are counter-clockwise in GL window space (y up).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Cull {
+    /// Draw both sides.
+    #[default]
+    None,
+    /// Discard back faces.
+    Back,
+    /// Discard front faces.
+    Front,
+}
+
+/// The sample grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Viewport {
+    /// Width in samples.
+    pub width: u32,
+    /// Height in samples.
+    pub height: u32,
+}
+
+/// One batch of triangles sharing vertex arrays (an object's mesh).
+#[derive(Debug, Clone, Copy)]
+pub struct Draw<'a> {
+    /// Clip-space positions, one per vertex.
+    pub clip: &'a [Vec4],
+    /// The same vertices in window space (from [`vertex::project`]).
+    pub screen: &'a [ScreenVertex],
+    /// Triangle list into both arrays.
+    pub indices: &'a [u32],
+    /// Face culling.
+    pub cull: Cull,
+    /// Id of this draw's first triangle in the visibility buffer (triangle `t` gets `first_id + t`).
+    pub first_id: u32,
+}
+
+/// A rectangle of the sample grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TileRect {
+    /// Left sample column.
+    pub x0: u32,
+    /// Top sample row.
+    pub y0: u32,
+    /// Width in samples.
+    pub w: u32,
+    /// Height in samples.
+    pub h: u32,
+}
+
+/// The visibility buffer of one tile, row-major within the tile.
+#[derive(Debug)]
+pub struct VisTile<'a> {
+    /// Where the tile is.
+    pub rect: TileRect,
+    /// Window depth per sample (1 where empty).
+    pub depth: &'a [f32],
+    /// Triangle id per sample ([`EMPTY`] where empty).
+    pub ids: &'a [u32],
+}
+
+/// Counters from one rasterization.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RasterStats {
+    /// Triangles submitted.
+    pub triangles_in: u64,
+    /// Triangles (or clipped pieces) that reached a tile.
+    pub triangles_rasterized: u64,
+    /// Triangles that needed homogeneous clipping.
+    pub triangles_clipped: u64,
+}
+
+/// Rasterizes `draws` into a visibility buffer tile by tile, handing each finished tile to
+/// `per_tile` (in parallel) and returning its results in row-major tile order.
+///
+/// `tile` is the tile side in samples. Checks `cancel` once per chunk and once per tile.
+pub fn rasterize<T, F>(
+    draws: &[Draw<'_>],
+    vp: Viewport,
+    tile: u32,
+    cancel: &Cancel,
+    per_tile: F,
+) -> Result<(Vec<(TileRect, T)>, RasterStats)>
+where
+    T: Send,
+    F: Fn(&VisTile<'_>) -> T + Sync,
+{
+    assert!(vp.width <= MAX_GRID && vp.height <= MAX_GRID, "sample grid over MAX_GRID");
+    let bins = bin::bin(draws, vp, tile, cancel)?;
+    let rects = bins.rects();
+    let out: Vec<Option<(TileRect, T)>> = rects
+        .par_iter()
+        .enumerate()
+        .map(|(t, &rect)| {
+            if cancel.reason().is_some() {
+                return None;
+            }
+            let n = (rect.w * rect.h) as usize;
+            let mut depth = vec![1.0f32; n];
+            let mut ids = vec![EMPTY; n];
+            bins.replay(t, draws, |tri| tile::raster(tri, rect, &mut depth, &mut ids));
+            Some((rect, per_tile(&VisTile { rect, depth: &depth, ids: &ids })))
+        })
+        .collect();
+    cancel.check()?;
+    let stats = bins.stats;
+    Ok((out.into_iter().map(|o| o.expect("checked by cancel")).collect(), stats))
+}

@@ -1,0 +1,94 @@
+//! Vertex projection: clip space to fixed-point window coordinates, with clip outcodes.
+//!
+//! Takes clip-space positions (`w` > 0 in front of the eye) and gives, per vertex, its window
+//! position on the sample grid in 24.8 fixed point (y down), its window depth `z/w·½ + ½`, and
+//! an outcode whose bits say which clip planes (near, far, the x/y guard band) it is outside.
+//! Triangles whose three outcodes are zero never see [`super::clip`].
+
+use glam::Vec4;
+use rayon::prelude::*;
+
+use super::{GUARD, ONE, Viewport};
+
+/// Outside the near plane (z < −w), or behind the eye.
+pub const OUT_NEAR: u8 = 1;
+/// Outside the far plane (z > w).
+pub const OUT_FAR: u8 = 2;
+/// Left of the guard band.
+pub const OUT_LEFT: u8 = 4;
+/// Right of the guard band.
+pub const OUT_RIGHT: u8 = 8;
+/// Below the guard band.
+pub const OUT_BOTTOM: u8 = 16;
+/// Above the guard band.
+pub const OUT_TOP: u8 = 32;
+
+/// A vertex in window space.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ScreenVertex {
+    /// Column on the sample grid, 24.8 fixed point (valid only when `out == 0`).
+    pub x: i32,
+    /// Row on the sample grid from the top, 24.8 fixed point (valid only when `out == 0`).
+    pub y: i32,
+    /// Window depth in [0, 1] (valid only when `out == 0`).
+    pub z: f32,
+    /// Outcode bits (`OUT_*`).
+    pub out: u8,
+}
+
+/// The outcode of one clip-space point. NaN coordinates count as outside every plane, hence
+/// the negated comparisons.
+#[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+pub fn outcode(c: Vec4) -> u8 {
+    let mut o = 0;
+    // `!(a >= b)` so that NaN counts as outside.
+    if !(c.z >= -c.w) || !(c.w > 0.0) {
+        o |= OUT_NEAR;
+    }
+    if !(c.z <= c.w) {
+        o |= OUT_FAR;
+    }
+    let g = GUARD * c.w;
+    if !(c.x >= -g) {
+        o |= OUT_LEFT;
+    }
+    if !(c.x <= g) {
+        o |= OUT_RIGHT;
+    }
+    if !(c.y >= -g) {
+        o |= OUT_BOTTOM;
+    }
+    if !(c.y <= g) {
+        o |= OUT_TOP;
+    }
+    o
+}
+
+/// Projects one clip-space point that is inside every clip plane to window space.
+#[inline]
+pub fn to_window(c: Vec4, vp: Viewport) -> ScreenVertex {
+    let inv_w = 1.0 / c.w as f64;
+    let sx = (c.x as f64 * inv_w * 0.5 + 0.5) * vp.width as f64;
+    let sy = (0.5 - c.y as f64 * inv_w * 0.5) * vp.height as f64;
+    let z = (c.z as f64 * inv_w * 0.5 + 0.5) as f32;
+    ScreenVertex {
+        x: (sx * ONE as f64).round() as i32,
+        y: (sy * ONE as f64).round() as i32,
+        z: z.clamp(0.0, 1.0),
+        out: 0,
+    }
+}
+
+/// Projects every vertex (in parallel for large meshes).
+pub fn project(clip: &[Vec4], vp: Viewport) -> Vec<ScreenVertex> {
+    let one = |&c: &Vec4| {
+        let out = outcode(c);
+        if out == 0 { to_window(c, vp) } else { ScreenVertex { out, ..Default::default() } }
+    };
+    if clip.len() < 16_384 {
+        clip.iter().map(one).collect()
+    } else {
+        clip.par_iter().with_min_len(8192).map(one).collect()
+    }
+}

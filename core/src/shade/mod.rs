@@ -1,0 +1,158 @@
+//! # Shading: a visibility buffer in, premultiplied linear colour per sample out
+//!
+//! For every covered sample of a tile, the triangle id of the visibility buffer names a
+//! surface (an object's mesh and material) and a triangle; [`interp`] gives the barycentric
+//! weights of the sample on the original triangle (perspective-correct, affine or flat), the
+//! vertex attributes are interpolated with them, and [`light`] lights the result. Colour is
+//! linear RGB, premultiplied by alpha; an uncovered sample is transparent black.
+//!
+//! Consecutive samples usually hit the same triangle, so the per-triangle setup is cached.
+
+pub mod interp;
+pub mod light;
+
+use glam::{Mat3, Mat4, Vec3, Vec4};
+
+use crate::geometry::Mesh;
+use crate::raster::{EMPTY, Viewport, VisTile};
+use interp::{Mode, TriSetup};
+use light::{Light, SurfaceParams, blinn_phong};
+
+/// A material, resolved for shading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceMaterial {
+    /// Linear base colour (already multiplied by any glTF base colour factor).
+    pub color: Vec3,
+    /// Opacity.
+    pub alpha: f32,
+    /// Specular strength.
+    pub specular: f32,
+    /// Blinn-Phong exponent.
+    pub shininess: f32,
+    /// Unlit: the base colour (times vertex colour) is the output.
+    pub unlit: bool,
+}
+
+/// One drawn mesh, as shading sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct Surface<'a> {
+    /// The mesh in object space.
+    pub mesh: &'a Mesh,
+    /// Its clip-space positions.
+    pub clip: &'a [Vec4],
+    /// Object to world.
+    pub model: Mat4,
+    /// Object-to-world matrix for normals (inverse transpose).
+    pub normal_matrix: Mat3,
+    /// Material.
+    pub material: SurfaceMaterial,
+    /// Visibility id of its first triangle.
+    pub first_id: u32,
+}
+
+/// Everything constant across a pass.
+#[derive(Debug, Clone)]
+pub struct ShadeContext<'a> {
+    /// Surfaces in increasing `first_id` order.
+    pub surfaces: &'a [Surface<'a>],
+    /// Lights in world space.
+    pub lights: &'a [Light],
+    /// Ambient light.
+    pub ambient: Vec3,
+    /// Eye position in world space.
+    pub eye: Vec3,
+    /// Interpolation mode of varyings.
+    pub mode: Mode,
+    /// The sample grid.
+    pub grid: Viewport,
+}
+
+struct Current<'a> {
+    id: u32,
+    surface: &'a Surface<'a>,
+    idx: [usize; 3],
+    setup: TriSetup,
+}
+
+impl<'a> ShadeContext<'a> {
+    fn surface_of(&self, id: u32) -> &'a Surface<'a> {
+        let k = self.surfaces.partition_point(|s| s.first_id <= id);
+        &self.surfaces[k.saturating_sub(1)]
+    }
+
+    /// Shades every sample of `vis`: premultiplied linear RGBA, row-major within the tile.
+    pub fn shade_tile(&self, vis: &VisTile<'_>) -> Vec<[f32; 4]> {
+        let r = vis.rect;
+        let mut out = vec![[0.0f32; 4]; (r.w * r.h) as usize];
+        let mut cur: Option<Current<'a>> = None;
+        let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
+        for j in 0..r.h {
+            let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
+            for i in 0..r.w {
+                let k = (j * r.w + i) as usize;
+                let id = vis.ids[k];
+                if id == EMPTY {
+                    continue;
+                }
+                let c = match &cur {
+                    Some(c) if c.id == id => c,
+                    _ => {
+                        let surface = self.surface_of(id);
+                        let t = (id - surface.first_id) as usize;
+                        let ix = &surface.mesh.indices[3 * t..3 * t + 3];
+                        let idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
+                        let setup =
+                            TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
+                        cur.insert(Current { id, surface, idx, setup })
+                    }
+                };
+                let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
+                out[k] = self.shade_sample(c.surface, c.idx, &c.setup, x, y);
+            }
+        }
+        out
+    }
+
+    #[inline]
+    fn shade_sample(&self, s: &Surface<'_>, idx: [usize; 3], setup: &TriSetup, x: f64, y: f64) -> [f32; 4] {
+        let wv = setup.weights(self.mode, x, y);
+        let wv = [wv[0] as f32, wv[1] as f32, wv[2] as f32];
+        let mesh = s.mesh;
+        let m = &s.material;
+        let mut base = m.color.extend(m.alpha);
+        if !mesh.colors.is_empty() {
+            base *= lerp3(&mesh.colors, idx, wv);
+        }
+        let rgb = if m.unlit {
+            base.truncate()
+        } else {
+            // Position is never flat: lighting needs where the sample really is.
+            let wp = if self.mode == Mode::Flat {
+                let w = setup.perspective(x, y);
+                [w[0] as f32, w[1] as f32, w[2] as f32]
+            } else {
+                wv
+            };
+            let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));
+            let mut n = (s.normal_matrix * lerp3(&mesh.normals, idx, wv)).normalize_or(Vec3::Y);
+            // Two-sided lighting: a back face is lit as seen from its side.
+            if !setup.front {
+                n = -n;
+            }
+            let v = (self.eye - p).normalize_or(Vec3::Z);
+            let params =
+                SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
+            blinn_phong(self.lights, self.ambient, &params, p, n, v)
+        };
+        let a = base.w.clamp(0.0, 1.0);
+        [rgb.x * a, rgb.y * a, rgb.z * a, a]
+    }
+}
+
+#[inline]
+fn lerp3<T>(v: &[T], idx: [usize; 3], w: [f32; 3]) -> T
+where
+    T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
+    v[idx[0]] * w[0] + v[idx[1]] * w[1] + v[idx[2]] * w[2]
+}

@@ -1,0 +1,251 @@
+//! The command line (CONTRACT.md): `render`, `validate`, `schema`, `default-scene`.
+//!
+//! Exit codes: 0 ok, 1 bad input (the message names the field or file), 2 usage,
+//! 3 a limit or the time budget was exceeded. Errors map to codes in [`exit_code`] only.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use tessel_core::error::Error;
+use tessel_core::output::encode;
+use tessel_core::{Cancel, Limits, scene};
+
+use crate::files::{load_assets, read_bounded};
+use crate::timings::Timings;
+
+/// The default scene, embedded.
+pub const DEFAULT_SCENE: &str = include_str!("../../fixtures/default/scene.json");
+
+#[derive(Parser)]
+#[command(
+    name = "tessel",
+    version,
+    about = "Tessel: a CPU render service for texture, bump, displacement, shadow and environment maps"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a PNG or EXR file.
+    Render {
+        /// The scene (JSON).
+        scene: PathBuf,
+        /// Folder where map and model names resolve (default: the scene's folder).
+        #[arg(long)]
+        maps: Option<PathBuf>,
+        /// Output image (.png or .exr).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Also write every layer and its depth into this folder.
+        #[arg(long)]
+        outputs: Option<PathBuf>,
+        /// Timed frames.
+        #[arg(long, default_value_t = 1)]
+        frames: u32,
+        /// Untimed warm-up frames before the timed ones.
+        #[arg(long, default_value_t = 0)]
+        warm: u32,
+        /// Write the timings (JSON) here.
+        #[arg(long)]
+        timings: Option<PathBuf>,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Check a scene and its maps; print every problem with its JSON pointer.
+    Validate {
+        /// The scene (JSON).
+        scene: PathBuf,
+        /// Folder where map and model names resolve (default: the scene's folder).
+        #[arg(long)]
+        maps: Option<PathBuf>,
+    },
+    /// Print the scene format's JSON Schema.
+    Schema,
+    /// Print the embedded default scene.
+    DefaultScene,
+}
+
+/// A failure with its exit code.
+struct Fail(i32, String);
+
+impl From<Error> for Fail {
+    fn from(e: Error) -> Self {
+        Fail(exit_code(&e), e.to_string())
+    }
+}
+
+/// The one mapping from core errors to exit codes.
+fn exit_code(e: &Error) -> i32 {
+    match e {
+        Error::Limit { .. } | Error::Cancelled(_) => 3,
+        Error::Decode { kind: tessel_core::error::DecodeErrorKind::TooLarge, .. } => 3,
+        Error::Internal(_) => 70,
+        _ => 1,
+    }
+}
+
+/// Runs the command line; returns the exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        None => render_default(),
+        Some(Command::Render { scene, maps, output, outputs, frames, warm, timings, threads }) => run_render(
+            &scene,
+            maps.as_deref(),
+            &output,
+            outputs.as_deref(),
+            frames,
+            warm,
+            timings.as_deref(),
+            threads,
+        ),
+        Some(Command::Validate { scene, maps }) => run_validate(&scene, maps.as_deref()),
+        Some(Command::Schema) => {
+            println!("{}", serde_json::to_string_pretty(&scene::json_schema()).expect("schema serializes"));
+            Ok(())
+        }
+        Some(Command::DefaultScene) => {
+            print!("{DEFAULT_SCENE}");
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => 0,
+        Err(Fail(code, msg)) => {
+            eprintln!("tessel: {msg}");
+            code
+        }
+    }
+}
+
+fn maps_dir(scene: &Path, maps: Option<&Path>) -> PathBuf {
+    maps.map(Path::to_path_buf)
+        .unwrap_or_else(|| scene.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(".")))
+}
+
+/// Until the HTTP service lands, the bare command renders the default scene to a PNG.
+fn render_default() -> Result<(), Fail> {
+    let out = PathBuf::from("out/default.png");
+    std::fs::create_dir_all("out").map_err(|e| Fail(1, format!("out/: {e}")))?;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/default");
+    let scene = scene::parse(DEFAULT_SCENE.as_bytes())?;
+    let assets = load_assets(&scene, &dir).map_err(|m| Fail(1, m))?;
+    let t = Instant::now();
+    let frame =
+        tessel_core::render_scene(DEFAULT_SCENE.as_bytes(), &assets, &Limits::default(), &Cancel::new())?;
+    write_image(&out, &frame.image, prepared_encoding(&scene))?;
+    println!(
+        "rendered the default scene ({}x{}) in {:.0} ms: {}",
+        frame.image.width,
+        frame.image.height,
+        t.elapsed().as_secs_f64() * 1e3,
+        std::fs::canonicalize(&out).unwrap_or(out).display()
+    );
+    Ok(())
+}
+
+fn prepared_encoding(scene: &scene::Scene) -> encode::Encoding8 {
+    match scene.image.encoding {
+        scene::Encoding::Srgb => encode::Encoding8::Srgb,
+        scene::Encoding::Linear => encode::Encoding8::Linear,
+    }
+}
+
+fn write_image(path: &Path, img: &tessel_core::image::RgbaImage, enc: encode::Encoding8) -> Result<(), Fail> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let bytes = match ext.as_str() {
+        "png" => encode::png(img, enc)?,
+        "exr" => encode::exr(img)?,
+        _ => return Err(Fail(2, format!("{}: the output must end in .png or .exr", path.display()))),
+    };
+    std::fs::write(path, bytes).map_err(|e| Fail(1, format!("{}: {e}", path.display())))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_render(
+    scene_path: &Path,
+    maps: Option<&Path>,
+    output: &Path,
+    outputs: Option<&Path>,
+    frames: u32,
+    warm: u32,
+    timings: Option<&Path>,
+    threads: Option<usize>,
+) -> Result<(), Fail> {
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .map_err(|e| Fail(2, format!("--threads: {e}")))?;
+    }
+    let limits = Limits::default();
+    let json = read_bounded(scene_path).map_err(|m| Fail(1, m))?;
+    let scene = scene::parse_with(&json, &limits)?;
+    let assets = load_assets(&scene, &maps_dir(scene_path, maps)).map_err(|m| Fail(1, m))?;
+    let prepared = tessel_core::prepare(&scene, &assets, &limits)?;
+    let frames = frames.max(1);
+    for _ in 0..warm {
+        tessel_core::render(&prepared, &Cancel::with_deadline(Instant::now() + limits.render_time))?;
+    }
+    let mut times = Vec::with_capacity(frames as usize);
+    let mut done = Vec::with_capacity(frames as usize);
+    for _ in 0..frames {
+        let cancel = Cancel::with_deadline(Instant::now() + limits.render_time);
+        let t = Instant::now();
+        let frame = tessel_core::render(&prepared, &cancel)?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        done.push(frame);
+    }
+    let frame = done.last().expect("one frame");
+    write_image(output, &frame.image, prepared.encoding)?;
+    if let Some(dir) = outputs {
+        std::fs::create_dir_all(dir).map_err(|e| Fail(1, format!("{}: {e}", dir.display())))?;
+        for l in &frame.layers {
+            write_image(&dir.join(format!("layer_{}.png", l.name)), &l.color, prepared.encoding)?;
+            let d = encode::depth_exr(&l.depth)?;
+            let p = dir.join(format!("depth_{}.exr", l.name));
+            std::fs::write(&p, d).map_err(|e| Fail(1, format!("{}: {e}", p.display())))?;
+        }
+    }
+    if let Some(path) = timings {
+        let t = Timings::new(times, &done);
+        let json = serde_json::to_string_pretty(&t).expect("timings serialize");
+        std::fs::write(path, json).map_err(|e| Fail(1, format!("{}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+fn run_validate(scene_path: &Path, maps: Option<&Path>) -> Result<(), Fail> {
+    let limits = Limits::default();
+    let json = read_bounded(scene_path).map_err(|m| Fail(1, m))?;
+    let scene = scene::parse_unvalidated(&json)?;
+    let assets = load_assets(&scene, &maps_dir(scene_path, maps)).map_err(|m| Fail(1, m))?;
+    let mut problems = tessel_core::passes::prepare::problems(&scene, &assets, &limits);
+    if problems.is_empty() {
+        // Decode what the scene uses (glTF models): a broken upload is a problem too.
+        if let Err(e) = tessel_core::prepare(&scene, &assets, &limits) {
+            problems.push(e);
+        }
+    }
+    if problems.is_empty() {
+        println!("ok");
+        return Ok(());
+    }
+    for p in &problems {
+        println!("{}\t{}", p.pointer().unwrap_or(""), p);
+    }
+    let code = problems.iter().map(exit_code).max().unwrap_or(1).min(3);
+    Err(Fail(code, format!("{} problem(s)", problems.len())))
+}
