@@ -71,7 +71,7 @@ enum Command {
 }
 
 /// A failure with its exit code.
-struct Fail(i32, String);
+pub struct Fail(pub i32, pub String);
 
 impl From<Error> for Fail {
     fn from(e: Error) -> Self {
@@ -80,7 +80,7 @@ impl From<Error> for Fail {
 }
 
 /// The one mapping from core errors to exit codes.
-fn exit_code(e: &Error) -> i32 {
+pub fn exit_code(e: &Error) -> i32 {
     match e {
         Error::Limit { .. } | Error::Cancelled(_) => 3,
         Error::Decode { kind: tessel_core::error::DecodeErrorKind::TooLarge, .. } => 3,

@@ -1,9 +1,5 @@
-//! `tessel`: Tessel's command line (and, later, its HTTP service). See CONTRACT.md.
-
-mod cli;
-mod files;
-mod timings;
+//! `tessel`: Tessel's command line. See CONTRACT.md.
 
 fn main() {
-    std::process::exit(cli::main());
+    std::process::exit(tessel_server::cli::main());
 }

@@ -7,11 +7,17 @@ use tessel_core::Frame;
 /// The document.
 #[derive(Debug, Serialize)]
 pub struct Timings {
+    /// Every timed frame, in ms.
     pub frames_ms: Vec<f64>,
+    /// Median frame time.
     pub median_ms: f64,
+    /// Fastest frame.
     pub min_ms: f64,
+    /// Slowest frame.
     pub max_ms: f64,
+    /// Median time of each pass.
     pub passes_ms: BTreeMap<String, f64>,
+    /// Counters of the last frame.
     pub stats: Stats,
 }
 

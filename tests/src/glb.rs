@@ -278,7 +278,8 @@ mod tests {
 
     #[test]
     fn glb_framing_is_aligned() {
-        let glb = write_glb(&[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], None, None, None, &[0, 1, 2], true);
+        let glb =
+            write_glb(&[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], None, None, None, &[0, 1, 2], true);
         assert_eq!(&glb[..4], b"glTF");
         assert_eq!(u32::from_le_bytes(glb[8..12].try_into().unwrap()) as usize, glb.len());
         let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;

@@ -48,6 +48,9 @@
 //!   A node reached twice (a cycle, or two parents) or a hierarchy deeper than
 //!   [`MAX_NODE_DEPTH`] is an error. Skins, morph targets, cameras and lights are ignored
 //!   (meshes are drawn in their bind pose).
+//! * Winding: triangles are kept in the file's order, counter-clockwise front faces in object
+//!   space. As glTF specifies (and as for any mirrored object), a `transform` with a negative
+//!   determinant flips which screen-space winding is front: whoever culls must apply that rule.
 //! * Materials: `baseColorFactor`, `doubleSided`, `KHR_materials_unlit` and the name. Textures
 //!   are not imported here. A primitive without a material gets glTF's default material.
 //! * Not supported (a clear error): sparse accessors and any `extensionsRequired` other than
@@ -100,6 +103,7 @@ pub struct GltfPrimitive {
     /// The geometry in the mesh's object space; indices are checked, normals are unit.
     pub mesh: Mesh,
     /// World transform of the node that draws it (all its ancestors composed), column vectors.
+    /// A negative determinant mirrors the mesh, which makes its front faces clockwise on screen.
     pub transform: Mat4,
     /// Its material.
     pub material: GltfMaterial,
@@ -232,23 +236,23 @@ fn split_glb<'a>(name: &str, bytes: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u
         if at >= glb.len() {
             return Ok(None);
         }
-        let (Some(len), Some(ty)) = (u32_at(glb, at), glb.get(at + 4..at + 8)) else {
+        let body = at.saturating_add(8);
+        let (Some(len), Some(ty)) = (u32_at(glb, at), glb.get(at.saturating_add(4)..body)) else {
             return Err(malformed(
                 name,
                 format!("truncated GLB: the {what} chunk header at byte {at} is cut off"),
             ));
         };
-        let data =
-            (at + 8).checked_add(len as usize).and_then(|end| glb.get(at + 8..end)).ok_or_else(|| {
-                malformed(
-                    name,
-                    format!(
-                        "truncated GLB: the {what} chunk at byte {at} says {len} bytes, \
+        let data = body.checked_add(len as usize).and_then(|end| glb.get(body..end)).ok_or_else(|| {
+            malformed(
+                name,
+                format!(
+                    "truncated GLB: the {what} chunk at byte {at} says {len} bytes, \
                          but only {} remain",
-                        glb.len().saturating_sub(at + 8)
-                    ),
-                )
-            })?;
+                    glb.len().saturating_sub(body)
+                ),
+            )
+        })?;
         let ty: [u8; 4] = ty.try_into().unwrap_or([0; 4]);
         Ok(Some((ty, data)))
     };
@@ -457,7 +461,7 @@ fn relative_asset_name(uri: &str) -> std::result::Result<String, &'static str> {
 // ---------------------------------------------------------------------------------- accessors
 
 /// A checked window on one accessor's bytes: element `e` starts at `e * stride` in `data`,
-/// and every element's `elem` bytes lie inside `data`.
+/// and every element's bytes (component size × component count) lie inside `data`.
 struct AccessorData<'a> {
     index: usize,
     data: &'a [u8],
@@ -741,8 +745,8 @@ impl<'a> Importer<'a> {
         Ok(AccessorData { index, data, stride, count, component, ty, normalized: acc.normalized })
     }
 
-    /// Reads an `N`-component float attribute of `vertices` elements. `types` are the
-    /// accepted element types, `components` the accepted (component type, normalized) pairs.
+    /// Reads an `N`-component float attribute that must have `vertices` elements;
+    /// `components` are the accepted (component type, normalized) pairs.
     fn floats<const N: usize>(
         &self,
         acc: &AccessorData<'_>,
@@ -991,8 +995,8 @@ mod tests {
         )
     }
 
-    /// A one-primitive glTF whose buffer 0 is `bin` (positions at 0, then `extra` bytes),
-    /// with a POSITION accessor over `vertices` vertices.
+    /// A one-primitive glTF whose buffer 0 is `bin` as a data URI, with a POSITION accessor
+    /// over the first `vertices` vertices (bufferView 0 at byte 0).
     fn document(bin: &[u8], vertices: usize) -> Value {
         json!({
             "asset": {"version": "2.0"},
@@ -1019,7 +1023,7 @@ mod tests {
 
     fn glb(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
         let pad = |v: &mut Vec<u8>, with: u8| {
-            while v.len() % 4 != 0 {
+            while !v.len().is_multiple_of(4) {
                 v.push(with);
             }
         };
@@ -1089,7 +1093,7 @@ mod tests {
         let mut doc = document(&bytes_of(&TRIANGLE), 3);
         doc["scenes"][0]["nodes"] = json!([1]);
         doc["nodes"] = json!([
-            {"mesh": 0, "scale": [2.0, 2.0, 2.0], "rotation": [0.0, 0.0, 0.7071068, 0.7071068]},
+            {"mesh": 0, "scale": [2.0, 2.0, 2.0], "rotation": [0.0, 0.0, std::f32::consts::FRAC_1_SQRT_2, std::f32::consts::FRAC_1_SQRT_2]},
             {"children": [0], "translation": [10.0, 0.0, 0.0]},
         ]);
         let prims = run(&doc).unwrap();

@@ -7,14 +7,14 @@
 /// Box-filters `samples` (`sw` × `sh`, row-major) with `s` × `s` samples per pixel into
 /// `(sw / s) × (sh / s)` pixels; `depth` likewise by minimum.
 pub fn box_filter(
-    samples: &[[f32; 4]],
+    samples: Vec<[f32; 4]>,
     depth: &[f32],
     sw: u32,
     sh: u32,
     s: u32,
 ) -> (Vec<[f32; 4]>, Vec<f32>) {
     if s == 1 {
-        return (samples.to_vec(), depth.to_vec());
+        return (samples, depth.to_vec());
     }
     let (pw, ph) = (sw / s, sh / s);
     let mut colour = vec![[0.0f32; 4]; (pw * ph) as usize];
@@ -48,7 +48,7 @@ mod tests {
     #[test]
     fn half_covered_pixel_has_half_alpha() {
         let s = [[1.0, 1.0, 1.0, 1.0], [0.0; 4], [1.0, 1.0, 1.0, 1.0], [0.0; 4]];
-        let (c, d) = super::box_filter(&s, &[0.5, 1.0, 0.25, 1.0], 2, 2, 2);
+        let (c, d) = super::box_filter(s.to_vec(), &[0.5, 1.0, 0.25, 1.0], 2, 2, 2);
         assert_eq!(c, vec![[0.5, 0.5, 0.5, 0.5]]);
         assert_eq!(d, vec![0.25]);
     }

@@ -63,21 +63,23 @@ pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(
         grid,
     };
     let tile = (TILE_SAMPLES / s).max(1) * s;
-    let (tiles, stats) = raster::rasterize(&draws, grid, tile, cancel, |vis| {
+    let (w, h) = (p.width as usize, p.height as usize);
+    let mut color = vec![[0.0f32; 4]; w * h];
+    let mut depth = vec![1.0f32; w * h];
+    // Each band of tiles owns its rows of the layer's colour and depth.
+    let band_px = (tile / s) as usize * w;
+    let bands: Vec<_> = color.chunks_mut(band_px).zip(depth.chunks_mut(band_px)).collect();
+    let stats = raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d)| {
         let samples = ctx.shade_tile(vis);
-        box_filter(&samples, vis.depth, vis.rect.w, vis.rect.h, s)
-    })?;
-    let mut color = RgbaImage::filled(p.width, p.height, [0.0; 4]);
-    let mut depth =
-        DepthImage { width: p.width, height: p.height, depth: vec![1.0; (p.width * p.height) as usize] };
-    for (rect, (c, d)) in tiles {
-        let (x0, y0, w, h) = (rect.x0 / s, rect.y0 / s, rect.w / s, rect.h / s);
-        for row in 0..h {
-            let dst = ((y0 + row) * p.width + x0) as usize;
-            let src = (row * w) as usize;
-            color.pixels[dst..dst + w as usize].copy_from_slice(&c[src..src + w as usize]);
-            depth.depth[dst..dst + w as usize].copy_from_slice(&d[src..src + w as usize]);
+        let (c, d) = box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s);
+        let (x0, tw, th) = ((vis.rect.x0 / s) as usize, (vis.rect.w / s) as usize, (vis.rect.h / s) as usize);
+        for row in 0..th {
+            let dst = row * w + x0;
+            band_c[dst..dst + tw].copy_from_slice(&c[row * tw..(row + 1) * tw]);
+            band_d[dst..dst + tw].copy_from_slice(&d[row * tw..(row + 1) * tw]);
         }
-    }
+    })?;
+    let color = RgbaImage { width: p.width, height: p.height, pixels: color };
+    let depth = DepthImage { width: p.width, height: p.height, depth };
     Ok((LayerImage { name: plan.name.clone(), color, depth }, stats))
 }

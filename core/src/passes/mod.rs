@@ -19,6 +19,8 @@ pub use prepare::{Drawable, LayerPlan, Prepared, prepare};
 
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use crate::cancel::Cancel;
 use crate::composite::Operator;
 use crate::error::Result;
@@ -48,10 +50,13 @@ pub fn render(p: &Prepared, cancel: &Cancel) -> Result<Frame> {
     let t = Instant::now();
     // Layers stack in the order listed: the first at the bottom, each next one over it;
     // the stack goes over the background.
-    let mut image = RgbaImage::filled(p.width, p.height, p.background);
-    for l in &layers {
-        Operator::Over.apply_into(&l.color, &mut image);
-    }
+    let n = (p.width * p.height) as usize;
+    let pixels = (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|k| layers.iter().fold(p.background, |below, l| Operator::Over.pixel(l.color.pixels[k], below)))
+        .collect();
+    let image = RgbaImage { width: p.width, height: p.height, pixels };
     passes.push(PassTiming::since("composite".into(), t));
     Ok(Frame { image, layers, passes, stats })
 }

@@ -1,10 +1,9 @@
-//! Binning: triangles into the screen tiles their bounding boxes touch.
+//! Binning: set-up triangles into the screen tiles their bounding boxes touch.
 //!
 //! Triangles are cut into fixed-size chunks (never a function of the thread count); chunks are
-//! binned in parallel, each into its own per-tile lists, and every tile later replays the chunks
-//! in submission order. Tile lists hold a chunk-local triangle index; the set-up triangle is
-//! recomputed from the projected vertices when the tile is walked (cheaper than storing it),
-//! except for clipped pieces, which are stored once per chunk.
+//! set up and binned in parallel, each into its own per-tile lists, and every tile later
+//! replays the chunks in submission order. A tile list holds the set-up triangles themselves
+//! (40 bytes each), so that no triangle is set up twice.
 
 use rayon::prelude::*;
 
@@ -17,15 +16,10 @@ use crate::error::Result;
 
 /// Triangles per chunk.
 const CHUNK: usize = 8192;
-/// Tag of a tile-list entry that refers to a stored, clipped piece.
-const CLIPPED: u32 = 1 << 31;
 
 struct Chunk {
-    draw: usize,
-    first: usize,
-    /// Per tile, the chunk-local triangles (or `CLIPPED | piece`) touching it.
-    lists: Vec<Vec<u32>>,
-    clipped: Vec<Tri>,
+    /// Per tile, the set-up triangles touching it, in submission order.
+    lists: Vec<Vec<Tri>>,
     stats: RasterStats,
 }
 
@@ -40,9 +34,23 @@ pub struct Bins {
     pub stats: RasterStats,
 }
 
-/// Bins every triangle of `draws`.
+/// Exact `x / d` for `x < 2^16`, `d ≤ 2^10`, by multiplication.
+#[derive(Clone, Copy)]
+struct Divider(u64);
+
+impl Divider {
+    fn new(d: u32) -> Self {
+        Divider((1u64 << 32).div_ceil(d as u64))
+    }
+    #[inline(always)]
+    fn div(self, x: u32) -> u32 {
+        ((x as u64 * self.0) >> 32) as u32
+    }
+}
+
+/// Sets up and bins every triangle of `draws`.
 pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Result<Bins> {
-    let tile = tile.max(1);
+    let tile = tile.clamp(1, 1024);
     let tiles_x = vp.width.div_ceil(tile);
     let tiles_y = vp.height.div_ceil(tile);
     let mut work = Vec::new();
@@ -52,13 +60,14 @@ pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Resu
             work.push((d, first, (first + CHUNK).min(n)));
         }
     }
+    let grid = Grid { tiles_x, tiles_y, div: Divider::new(tile) };
     let chunks: Vec<Option<Chunk>> = work
         .par_iter()
         .map(|&(d, first, end)| {
             if cancel.reason().is_some() {
                 return None;
             }
-            Some(bin_chunk(&draws[d], d, first, end, vp, tile, tiles_x, tiles_y))
+            Some(bin_chunk(&draws[d], first, end, vp, grid))
         })
         .collect();
     cancel.check()?;
@@ -72,38 +81,43 @@ pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Resu
     Ok(Bins { tile, tiles_x, tiles_y, vp, chunks, stats })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn bin_chunk(
-    draw: &Draw<'_>,
-    d: usize,
-    first: usize,
-    end: usize,
-    vp: Viewport,
-    tile: u32,
+#[derive(Clone, Copy)]
+struct Grid {
     tiles_x: u32,
     tiles_y: u32,
-) -> Chunk {
-    let mut lists: Vec<Vec<u32>> = (0..tiles_x * tiles_y).map(|_| Vec::new()).collect();
-    let mut clipped = Vec::new();
-    let mut stats = RasterStats { triangles_in: (end - first) as u64, ..Default::default() };
-    let add = |lists: &mut Vec<Vec<u32>>, b: [u32; 4], entry: u32| {
-        let (tx0, ty0, tx1, ty1) = (b[0] / tile, b[1] / tile, b[2] / tile, b[3] / tile);
+    div: Divider,
+}
+
+impl Grid {
+    #[inline(always)]
+    fn add(&self, lists: &mut [Vec<Tri>], tri: Tri, b: [u32; 4]) {
+        let d = self.div;
+        let (tx0, ty0, tx1, ty1) = (d.div(b[0]), d.div(b[1]), d.div(b[2]), d.div(b[3]));
+        if tx0 == tx1 && ty0 == ty1 {
+            lists[(ty0 * self.tiles_x + tx0) as usize].push(tri);
+            return;
+        }
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
-                lists[(ty * tiles_x + tx) as usize].push(entry);
+                lists[(ty * self.tiles_x + tx) as usize].push(tri);
             }
         }
-    };
-    for t in first..end {
-        let idx = &draw.indices[3 * t..3 * t + 3];
+    }
+}
+
+fn bin_chunk(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid) -> Chunk {
+    let mut lists: Vec<Vec<Tri>> = (0..grid.tiles_x * grid.tiles_y).map(|_| Vec::new()).collect();
+    let mut stats = RasterStats { triangles_in: (end - first) as u64, ..Default::default() };
+    for (t, idx) in draw.indices[3 * first..3 * end].chunks_exact(3).enumerate() {
+        let t = first + t;
         let (a, b, c) = (idx[0] as usize, idx[1] as usize, idx[2] as usize);
         let s = [draw.screen[a], draw.screen[b], draw.screen[c]];
         let any = s[0].out | s[1].out | s[2].out;
         let id = draw.first_id + t as u32;
         if any == 0 {
-            if let Some(tri) = setup(s, draw.cull, id, vp) {
+            if let Some((tri, b)) = setup(s, draw.cull, id, vp) {
                 stats.triangles_rasterized += 1;
-                add(&mut lists, tri.bbox, (t - first) as u32);
+                grid.add(&mut lists, tri, b);
             }
         } else if s[0].out & s[1].out & s[2].out == 0 {
             stats.triangles_clipped += 1;
@@ -114,18 +128,22 @@ fn bin_chunk(
             let p0 = to_window(poly.v[0], vp);
             for k in 1..poly.len - 1 {
                 let piece = [p0, to_window(poly.v[k], vp), to_window(poly.v[k + 1], vp)];
-                if let Some(tri) = setup(piece, draw.cull, id, vp) {
+                if let Some((tri, b)) = setup(piece, draw.cull, id, vp) {
                     stats.triangles_rasterized += 1;
-                    add(&mut lists, tri.bbox, CLIPPED | clipped.len() as u32);
-                    clipped.push(tri);
+                    grid.add(&mut lists, tri, b);
                 }
             }
         }
     }
-    Chunk { draw: d, first, lists, clipped, stats }
+    Chunk { lists, stats }
 }
 
 impl Bins {
+    /// Tiles per row.
+    pub fn tiles_x(&self) -> u32 {
+        self.tiles_x
+    }
+
     /// The tiles, row-major.
     pub fn rects(&self) -> Vec<TileRect> {
         let mut r = Vec::with_capacity((self.tiles_x * self.tiles_y) as usize);
@@ -145,28 +163,10 @@ impl Bins {
 
     /// Calls `f` with every triangle binned to tile `t`, in submission order.
     #[inline]
-    pub fn replay(&self, t: usize, draws: &[Draw<'_>], mut f: impl FnMut(&Tri)) {
+    pub fn replay(&self, t: usize, mut f: impl FnMut(&Tri)) {
         for chunk in &self.chunks {
-            let list = &chunk.lists[t];
-            if list.is_empty() {
-                continue;
-            }
-            let draw = &draws[chunk.draw];
-            for &e in list {
-                if e & CLIPPED != 0 {
-                    f(&chunk.clipped[(e & !CLIPPED) as usize]);
-                } else {
-                    let tri = chunk.first + e as usize;
-                    let idx = &draw.indices[3 * tri..3 * tri + 3];
-                    let s = [
-                        draw.screen[idx[0] as usize],
-                        draw.screen[idx[1] as usize],
-                        draw.screen[idx[2] as usize],
-                    ];
-                    if let Some(tri) = setup(s, draw.cull, draw.first_id + tri as u32, self.vp) {
-                        f(&tri);
-                    }
-                }
+            for tri in &chunk.lists[t] {
+                f(tri);
             }
         }
     }

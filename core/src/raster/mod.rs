@@ -118,39 +118,53 @@ pub struct RasterStats {
     pub triangles_clipped: u64,
 }
 
-/// Rasterizes `draws` into a visibility buffer tile by tile, handing each finished tile to
-/// `per_tile` (in parallel) and returning its results in row-major tile order.
+/// The number of tile rows ("bands") of a viewport with tiles of side `tile`.
+pub fn band_count(vp: Viewport, tile: u32) -> usize {
+    vp.height.div_ceil(tile.clamp(1, 1024)) as usize
+}
+
+/// Rasterizes `draws` into a visibility buffer tile by tile. Tiles come in rows ("bands") of
+/// `tile` sample rows; each band goes, with its tiles left to right, to one worker, which hands
+/// every finished tile to `per_tile` together with `bands[k]`, the caller's output for band k
+/// (typically the band's rows of a frame-sized buffer, so tiles are written where they belong
+/// with no copy and no locking).
 ///
-/// `tile` is the tile side in samples. Checks `cancel` once per chunk and once per tile.
-pub fn rasterize<T, F>(
+/// `tile` is the tile side in samples; `bands.len()` must be [`band_count`]. Checks `cancel`
+/// once per chunk of triangles and once per tile.
+pub fn rasterize<B, F>(
     draws: &[Draw<'_>],
     vp: Viewport,
     tile: u32,
     cancel: &Cancel,
+    bands: Vec<B>,
     per_tile: F,
-) -> Result<(Vec<(TileRect, T)>, RasterStats)>
+) -> Result<RasterStats>
 where
-    T: Send,
-    F: Fn(&VisTile<'_>) -> T + Sync,
+    B: Send,
+    F: Fn(&VisTile<'_>, &mut B) + Sync,
 {
     assert!(vp.width <= MAX_GRID && vp.height <= MAX_GRID, "sample grid over MAX_GRID");
+    assert_eq!(bands.len(), band_count(vp, tile), "one output per band");
     let bins = bin::bin(draws, vp, tile, cancel)?;
     let rects = bins.rects();
-    let out: Vec<Option<(TileRect, T)>> = rects
-        .par_iter()
-        .enumerate()
-        .map(|(t, &rect)| {
+    let tiles_x = bins.tiles_x() as usize;
+    bands.into_par_iter().enumerate().for_each(|(ty, mut band)| {
+        let side = tile.clamp(1, 1024) as usize;
+        let mut depth = vec![1.0f32; side * side];
+        let mut ids = vec![EMPTY; side * side];
+        for tx in 0..tiles_x {
             if cancel.reason().is_some() {
-                return None;
+                return;
             }
+            let t = ty * tiles_x + tx;
+            let rect = rects[t];
             let n = (rect.w * rect.h) as usize;
-            let mut depth = vec![1.0f32; n];
-            let mut ids = vec![EMPTY; n];
-            bins.replay(t, draws, |tri| tile::raster(tri, rect, &mut depth, &mut ids));
-            Some((rect, per_tile(&VisTile { rect, depth: &depth, ids: &ids })))
-        })
-        .collect();
+            depth[..n].fill(1.0);
+            ids[..n].fill(EMPTY);
+            bins.replay(t, |tri| tile::raster(tri, rect, &mut depth[..n], &mut ids[..n]));
+            per_tile(&VisTile { rect, depth: &depth[..n], ids: &ids[..n] }, &mut band);
+        }
+    });
     cancel.check()?;
-    let stats = bins.stats;
-    Ok((out.into_iter().map(|o| o.expect("checked by cancel")).collect(), stats))
+    Ok(bins.stats)
 }

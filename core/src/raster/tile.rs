@@ -12,23 +12,15 @@ use super::setup::Tri;
 /// `t` covers, with the triangle's window depth there (clamped to [0, 1]).
 #[inline(always)]
 pub fn walk(t: &Tri, rect: TileRect, mut f: impl FnMut(u32, u32, f32)) {
-    let x0 = t.bbox[0].max(rect.x0);
-    let x1 = t.bbox[2].min(rect.x0 + rect.w - 1);
-    let y0 = t.bbox[1].max(rect.y0);
-    let y1 = t.bbox[3].min(rect.y0 + rect.h - 1);
-    if x0 > x1 || y0 > y1 {
-        return;
-    }
+    let Some([x0, y0, x1, y1]) = t.bbox_in(rect) else { return };
     let (sx, sy) = t.steps();
     let mut row = t.edges_at(x0, y0);
-    let dzdx = t.dzdx as f32;
     for j in y0..=y1 {
         let mut e = row;
-        // Depth along the row, relative to its first sample, in f32.
-        let zrow = t.depth_at(x0, j) as f32;
+        let zrow = t.depth_at(x0, j);
         for (k, i) in (x0..=x1).enumerate() {
             if (e[0] | e[1] | e[2]) >= 0 {
-                f(i, j, (zrow + dzdx * k as f32).clamp(0.0, 1.0));
+                f(i, j, (zrow + t.dzdx * k as f32).clamp(0.0, 1.0));
             }
             e[0] += sx[0];
             e[1] += sx[1];

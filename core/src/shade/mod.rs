@@ -67,47 +67,51 @@ pub struct ShadeContext<'a> {
     pub grid: Viewport,
 }
 
-struct Current<'a> {
-    id: u32,
-    surface: &'a Surface<'a>,
-    idx: [usize; 3],
-    setup: TriSetup,
-}
-
 impl<'a> ShadeContext<'a> {
-    fn surface_of(&self, id: u32) -> &'a Surface<'a> {
-        let k = self.surfaces.partition_point(|s| s.first_id <= id);
-        &self.surfaces[k.saturating_sub(1)]
+    /// The index of the surface holding triangle `id`.
+    fn surface_of(&self, id: u32) -> usize {
+        self.surfaces.partition_point(|s| s.first_id <= id).saturating_sub(1)
     }
 
     /// Shades every sample of `vis`: premultiplied linear RGBA, row-major within the tile.
     pub fn shade_tile(&self, vis: &VisTile<'_>) -> Vec<[f32; 4]> {
         let r = vis.rect;
         let mut out = vec![[0.0f32; 4]; (r.w * r.h) as usize];
-        let mut cur: Option<Current<'a>> = None;
+        if self.surfaces.is_empty() {
+            return out;
+        }
+        // The current surface's id range and the current triangle, cached across samples.
+        let mut sk = 0usize;
+        let mut s_lo = self.surfaces[0].first_id;
+        let mut s_hi = self.surfaces.get(1).map_or(u32::MAX, |s| s.first_id);
+        let mut cur_id = EMPTY;
+        let mut idx = [0usize; 3];
+        let mut setup = TriSetup::new([Vec4::W; 3]);
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         for j in 0..r.h {
             let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
+            let row = (j * r.w) as usize;
             for i in 0..r.w {
-                let k = (j * r.w + i) as usize;
+                let k = row + i as usize;
                 let id = vis.ids[k];
                 if id == EMPTY {
                     continue;
                 }
-                let c = match &cur {
-                    Some(c) if c.id == id => c,
-                    _ => {
-                        let surface = self.surface_of(id);
-                        let t = (id - surface.first_id) as usize;
-                        let ix = &surface.mesh.indices[3 * t..3 * t + 3];
-                        let idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
-                        let setup =
-                            TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
-                        cur.insert(Current { id, surface, idx, setup })
+                if id != cur_id {
+                    if id < s_lo || id >= s_hi {
+                        sk = self.surface_of(id);
+                        s_lo = self.surfaces[sk].first_id;
+                        s_hi = self.surfaces.get(sk + 1).map_or(u32::MAX, |s| s.first_id);
                     }
-                };
+                    let surface = &self.surfaces[sk];
+                    let t = (id - s_lo) as usize;
+                    let ix = &surface.mesh.indices[3 * t..3 * t + 3];
+                    idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
+                    setup = TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
+                    cur_id = id;
+                }
                 let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
-                out[k] = self.shade_sample(c.surface, c.idx, &c.setup, x, y);
+                out[k] = self.shade_sample(&self.surfaces[sk], idx, &setup, x, y);
             }
         }
         out

@@ -1,0 +1,8 @@
+//! # tessel-server
+//!
+//! Tessel's command line (and, with the service issue, its HTTP service) as a library, so that
+//! tests drive it in-process; `main.rs` is a thin entry point.
+
+pub mod cli;
+pub mod files;
+pub mod timings;
