@@ -34,7 +34,7 @@ pub use assets::Assets;
 pub use cancel::Cancel;
 pub use error::{Error, Result};
 pub use limits::Limits;
-pub use passes::{Frame, Prepared, prepare, render};
+pub use passes::{Frame, Outputs, Prepared, prepare, render, render_with};
 
 /// Parses, prepares and renders a scene document in one call (the convenience path; a
 /// benchmark calls [`prepare`] once and [`render`] per frame).

@@ -89,9 +89,18 @@ pub fn exit_code(e: &Error) -> i32 {
     }
 }
 
-/// Runs the command line; returns the exit code.
+/// Runs the command line on the process's arguments; returns the exit code.
 pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
+    run(std::env::args_os())
+}
+
+/// Runs the command line on `args` (the first is the program name); returns the exit code.
+pub fn run<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
@@ -196,19 +205,22 @@ fn run_render(
     let assets = load_assets(&scene, &maps_dir(scene_path, maps)).map_err(|m| Fail(1, m))?;
     let prepared = tessel_core::prepare(&scene, &assets, &limits)?;
     let frames = frames.max(1);
+    let keep = tessel_core::Outputs { layers: outputs.is_some() };
     for _ in 0..warm {
-        tessel_core::render(&prepared, &Cancel::with_deadline(Instant::now() + limits.render_time))?;
+        tessel_core::render_with(&prepared, &Cancel::with_deadline(Instant::now() + limits.render_time), keep)?;
     }
     let mut times = Vec::with_capacity(frames as usize);
-    let mut done = Vec::with_capacity(frames as usize);
+    let mut passes = Vec::with_capacity(frames as usize);
+    let mut last = None;
     for _ in 0..frames {
         let cancel = Cancel::with_deadline(Instant::now() + limits.render_time);
         let t = Instant::now();
-        let frame = tessel_core::render(&prepared, &cancel)?;
+        let frame = tessel_core::render_with(&prepared, &cancel, keep)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
-        done.push(frame);
+        passes.push(frame.passes.clone());
+        last = Some(frame);
     }
-    let frame = done.last().expect("one frame");
+    let frame = last.expect("one frame");
     write_image(output, &frame.image, prepared.encoding)?;
     if let Some(dir) = outputs {
         std::fs::create_dir_all(dir).map_err(|e| Fail(1, format!("{}: {e}", dir.display())))?;
@@ -220,7 +232,7 @@ fn run_render(
         }
     }
     if let Some(path) = timings {
-        let t = Timings::new(times, &done);
+        let t = Timings::new(times, &passes, &frame);
         let json = serde_json::to_string_pretty(&t).expect("timings serialize");
         std::fs::write(path, json).map_err(|e| Fail(1, format!("{}: {e}", path.display())))?;
     }

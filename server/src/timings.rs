@@ -3,6 +3,7 @@
 use serde::Serialize;
 use std::collections::BTreeMap;
 use tessel_core::Frame;
+use tessel_core::passes::PassTiming;
 
 /// The document.
 #[derive(Debug, Serialize)]
@@ -35,14 +36,15 @@ pub struct Stats {
 }
 
 impl Timings {
-    /// From the frame times and the per-pass times of every timed frame (medians per pass).
-    pub fn new(frames_ms: Vec<f64>, frames: &[Frame]) -> Self {
+    /// From the frame times, the per-pass times of every timed frame (medians per pass) and
+    /// the last frame (for its counters).
+    pub fn new(frames_ms: Vec<f64>, passes: &[Vec<PassTiming>], last: &Frame) -> Self {
         let mut sorted = frames_ms.clone();
         sorted.sort_by(f64::total_cmp);
         let mid = median(&sorted);
         let mut per_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-        for f in frames {
-            for p in &f.passes {
+        for f in passes {
+            for p in f {
                 per_pass.entry(p.name.clone()).or_default().push(p.ms);
             }
         }
@@ -53,7 +55,7 @@ impl Timings {
                 (k, median(&v))
             })
             .collect();
-        let s = &frames.last().expect("at least one frame").stats;
+        let s = &last.stats;
         Timings {
             median_ms: mid,
             min_ms: sorted.first().copied().unwrap_or(0.0),

@@ -47,13 +47,13 @@ struct Grid {
 
 fn grid() -> Grid {
     let cam = Camera::new(DVec3::ZERO, DVec3::new(0.0, 0.0, -1.0), DVec3::Y, 60.0, W, H, 0.1, 100.0);
-    // The grid lies in a plane through (0, 0, −3), tilted back by 35° about x (its top is
+    // The grid lies in a plane through (0, 0, −3), tilted back by 30° about x (its top is
     // farther away) and turned by 7° about the view axis; s runs along x, t up the plane.
-    let tilt = 35f64.to_radians();
+    let tilt = 30f64.to_radians();
     let es = DVec3::X;
     let et = DVec3::new(0.0, tilt.cos(), -tilt.sin());
     let rot = glam::DMat3::from_rotation_z(7f64.to_radians());
-    let (half_s, half_t) = (1.85, 1.25);
+    let (half_s, half_t) = (2.3, 1.6);
     let (cs, ct) = (2.0 * half_s / NX as f64, 2.0 * half_t / NY as f64);
     let mut world = Vec::with_capacity((NX + 1) * (NY + 1));
     for j in 0..=NY {
@@ -63,7 +63,7 @@ fn grid() -> Grid {
             let k = (j * (NX + 1) + i) as u64;
             let ds = (hash01(3 * k) - 0.5) * 0.4 * cs;
             let dt = (hash01(3 * k + 1) - 0.5) * 0.4 * ct;
-            let dn = (hash01(3 * k + 2) - 0.5) * 0.002;
+            let dn = (hash01(3 * k + 2) - 0.5) * 0.0002;
             let s = -half_s + i as f64 * cs + ds;
             let t = -half_t + j as f64 * ct + dt;
             let p = rot * (es * s + et * t + es.cross(et) * dn) + DVec3::new(0.0, 0.0, -3.0);
@@ -178,7 +178,7 @@ fn tally(c: &Coverage, class: &[Option<bool>]) -> Tally {
                 t.inside += 1;
                 if n == 0 {
                     t.holes += 1;
-                    if t.holes <= 5 {
+                    if t.holes <= 5 && c.total() > 0 {
                         eprintln!("  hole at sample ({}, {})", k % c.width as usize, k / c.width as usize);
                     }
                 }
@@ -217,7 +217,7 @@ fn perspective_grid_of_a_million_triangles_is_watertight() {
         W * H,
         100.0 * inside as f64 / (W * H) as f64
     );
-    assert!(inside as f64 > 0.6 * (W * H) as f64, "the grid should cover most of the viewport");
+    assert!(inside as f64 > 0.75 * (W * H) as f64, "the grid should cover most of the viewport");
 
     let back = reversed(&g.indices);
     for (front_facing, indices) in [(true, &g.indices), (false, &back)] {

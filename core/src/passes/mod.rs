@@ -26,8 +26,27 @@ use crate::composite::Operator;
 use crate::error::Result;
 use crate::image::RgbaImage;
 
-/// Renders one frame of a prepared scene.
+/// What a render keeps besides the final image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outputs {
+    /// Every layer's colour and depth (else `Frame::layers` is empty and the final composite
+    /// reuses the layers' memory).
+    pub layers: bool,
+}
+
+impl Default for Outputs {
+    fn default() -> Self {
+        Outputs { layers: true }
+    }
+}
+
+/// Renders one frame of a prepared scene, keeping every output.
 pub fn render(p: &Prepared, cancel: &Cancel) -> Result<Frame> {
+    render_with(p, cancel, Outputs::default())
+}
+
+/// Renders one frame of a prepared scene, keeping what `outputs` asks for.
+pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Frame> {
     cancel.check()?;
     let mut passes = Vec::new();
     let mut layers = Vec::with_capacity(p.layers.len());
@@ -50,13 +69,25 @@ pub fn render(p: &Prepared, cancel: &Cancel) -> Result<Frame> {
     let t = Instant::now();
     // Layers stack in the order listed: the first at the bottom, each next one over it;
     // the stack goes over the background.
-    let n = (p.width * p.height) as usize;
-    let pixels = (0..n)
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|k| layers.iter().fold(p.background, |below, l| Operator::Over.pixel(l.color.pixels[k], below)))
-        .collect();
-    let image = RgbaImage { width: p.width, height: p.height, pixels };
+    let stack = |k: usize, bottom: [f32; 4], rest: &[LayerImage]| {
+        let c = Operator::Over.pixel(bottom, p.background);
+        rest.iter().fold(c, |below, l| Operator::Over.pixel(l.color.pixels[k], below))
+    };
+    let image = if outputs.layers {
+        let n = (p.width * p.height) as usize;
+        let pixels = (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|k| stack(k, layers[0].color.pixels[k], &layers[1..]))
+            .collect();
+        RgbaImage { width: p.width, height: p.height, pixels }
+    } else {
+        // Composite in place, into the bottom layer's memory.
+        let mut rest = std::mem::take(&mut layers);
+        let mut bottom = rest.remove(0).color;
+        bottom.pixels.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, c)| *c = stack(k, *c, &rest));
+        bottom
+    };
     passes.push(PassTiming::since("composite".into(), t));
     Ok(Frame { image, layers, passes, stats })
 }

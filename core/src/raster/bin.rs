@@ -2,8 +2,8 @@
 //!
 //! Triangles are cut into fixed-size chunks (never a function of the thread count); chunks are
 //! set up and binned in parallel, each into its own per-tile lists, and every tile later
-//! replays the chunks in submission order. A tile list holds the set-up triangles themselves
-//! (40 bytes each), so that no triangle is set up twice.
+//! replays the chunks in submission order. Each chunk keeps its set-up triangles (40 bytes each)
+//! once, and per tile the indices of those touching it, so no triangle is set up twice.
 
 use rayon::prelude::*;
 
@@ -18,8 +18,10 @@ use crate::error::Result;
 const CHUNK: usize = 8192;
 
 struct Chunk {
-    /// Per tile, the set-up triangles touching it, in submission order.
-    lists: Vec<Vec<Tri>>,
+    /// The chunk's set-up triangles, in submission order.
+    tris: Vec<Tri>,
+    /// Per tile, indices into `tris` of the triangles touching it, ascending.
+    lists: Vec<Vec<u32>>,
     stats: RasterStats,
 }
 
@@ -90,7 +92,7 @@ struct Grid {
 
 impl Grid {
     #[inline(always)]
-    fn add(&self, lists: &mut [Vec<Tri>], tri: Tri, b: [u32; 4]) {
+    fn add(&self, lists: &mut [Vec<u32>], tri: u32, b: [u32; 4]) {
         let d = self.div;
         let (tx0, ty0, tx1, ty1) = (d.div(b[0]), d.div(b[1]), d.div(b[2]), d.div(b[3]));
         if tx0 == tx1 && ty0 == ty1 {
@@ -106,7 +108,8 @@ impl Grid {
 }
 
 fn bin_chunk(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid) -> Chunk {
-    let mut lists: Vec<Vec<Tri>> = (0..grid.tiles_x * grid.tiles_y).map(|_| Vec::new()).collect();
+    let mut lists: Vec<Vec<u32>> = (0..grid.tiles_x * grid.tiles_y).map(|_| Vec::new()).collect();
+    let mut tris = Vec::with_capacity(end - first);
     let mut stats = RasterStats { triangles_in: (end - first) as u64, ..Default::default() };
     for (t, idx) in draw.indices[3 * first..3 * end].chunks_exact(3).enumerate() {
         let t = first + t;
@@ -116,8 +119,8 @@ fn bin_chunk(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid
         let id = draw.first_id + t as u32;
         if any == 0 {
             if let Some((tri, b)) = setup(s, draw.cull, id, vp) {
-                stats.triangles_rasterized += 1;
-                grid.add(&mut lists, tri, b);
+                grid.add(&mut lists, tris.len() as u32, b);
+                tris.push(tri);
             }
         } else if s[0].out & s[1].out & s[2].out == 0 {
             stats.triangles_clipped += 1;
@@ -129,13 +132,14 @@ fn bin_chunk(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid
             for k in 1..poly.len - 1 {
                 let piece = [p0, to_window(poly.v[k], vp), to_window(poly.v[k + 1], vp)];
                 if let Some((tri, b)) = setup(piece, draw.cull, id, vp) {
-                    stats.triangles_rasterized += 1;
-                    grid.add(&mut lists, tri, b);
+                    grid.add(&mut lists, tris.len() as u32, b);
+                    tris.push(tri);
                 }
             }
         }
     }
-    Chunk { lists, stats }
+    stats.triangles_rasterized = tris.len() as u64;
+    Chunk { tris, lists, stats }
 }
 
 impl Bins {
@@ -165,8 +169,8 @@ impl Bins {
     #[inline]
     pub fn replay(&self, t: usize, mut f: impl FnMut(&Tri)) {
         for chunk in &self.chunks {
-            for tri in &chunk.lists[t] {
-                f(tri);
+            for &k in &chunk.lists[t] {
+                f(&chunk.tris[k as usize]);
             }
         }
     }

@@ -29,10 +29,18 @@ pub enum Mode {
     Flat,
 }
 
-/// Per-triangle setup for barycentrics: the rows of the adjugate of `M`.
+/// Largest NDC extent of a triangle shaded by the f32 screen-space path.
+const SMALL_NDC: f32 = 1.0 / 16.0;
+
+/// Per-triangle setup for barycentrics.
+///
+/// Two exact formulations, chosen per triangle: a triangle wholly in front of the eye and small
+/// on screen uses screen-space barycentrics `b_i` (edge functions relative to its first vertex,
+/// in f32, well conditioned because it is small) and the divide `a_i = (b_i/w_i) / Σ(b_j/w_j)`;
+/// any other triangle (large, or crossing the near plane) uses the adjugate rows in f64.
 #[derive(Debug, Clone, Copy)]
 pub struct TriSetup {
-    rows: [DVec3; 3],
+    kind: Kind,
     /// Clip-space w of the three vertices.
     w: [f64; 3],
     /// Clip-space vertices (for the rare affine-over-clipped-piece case).
@@ -41,34 +49,80 @@ pub struct TriSetup {
     pub front: bool,
 }
 
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    /// Small and in front: NDC position of vertex 0, edges to vertices 1 and 2, 1/(2·area), 1/w.
+    Small { p0: [f64; 2], e1: [f32; 2], e2: [f32; 2], inv_area: f32, q: [f32; 3] },
+    /// The adjugate rows of `M`.
+    General { rows: [DVec3; 3] },
+}
+
 impl TriSetup {
     /// Sets up the triangle with clip-space vertices `c`.
     #[inline]
     pub fn new(c: [Vec4; 3]) -> Self {
+        let w = [c[0].w as f64, c[1].w as f64, c[2].w as f64];
+        if c[0].w > 0.0 && c[1].w > 0.0 && c[2].w > 0.0 {
+            let q = [1.0 / w[0], 1.0 / w[1], 1.0 / w[2]];
+            let p = [0, 1, 2].map(|i| [c[i].x as f64 * q[i], c[i].y as f64 * q[i]]);
+            let e1 = [(p[1][0] - p[0][0]) as f32, (p[1][1] - p[0][1]) as f32];
+            let e2 = [(p[2][0] - p[0][0]) as f32, (p[2][1] - p[0][1]) as f32];
+            let extent = e1[0].abs().max(e1[1].abs()).max(e2[0].abs()).max(e2[1].abs());
+            let area = e1[0] * e2[1] - e1[1] * e2[0];
+            if extent < SMALL_NDC && area != 0.0 && area.is_finite() {
+                let kind = Kind::Small {
+                    p0: p[0],
+                    e1,
+                    e2,
+                    inv_area: 1.0 / area,
+                    q: [q[0] as f32, q[1] as f32, q[2] as f32],
+                };
+                return TriSetup { kind, w, clip: c, front: area > 0.0 };
+            }
+        }
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
         let (c0, c1, c2) = (h(c[0]), h(c[1]), h(c[2]));
         let rows = [c1.cross(c2), c2.cross(c0), c0.cross(c1)];
         let det = c0.dot(rows[0]);
-        TriSetup { rows, w: [c0.z, c1.z, c2.z], clip: c, front: det > 0.0 }
+        TriSetup { kind: Kind::General { rows }, w, clip: c, front: det > 0.0 }
+    }
+
+    /// Screen-space barycentrics of the small path.
+    #[inline(always)]
+    fn screen(p0: [f64; 2], e1: [f32; 2], e2: [f32; 2], inv_area: f32, x: f64, y: f64) -> [f32; 3] {
+        let (dx, dy) = ((x - p0[0]) as f32, (y - p0[1]) as f32);
+        let l1 = (dx * e2[1] - dy * e2[0]) * inv_area;
+        let l2 = (e1[0] * dy - e1[1] * dx) * inv_area;
+        [1.0 - l1 - l2, l1, l2]
     }
 
     /// Perspective-correct barycentrics at NDC point (x, y). Always finite, summing to 1.
     #[inline]
-    pub fn perspective(&self, x: f64, y: f64) -> [f64; 3] {
-        let p = DVec3::new(x, y, 1.0);
-        let b = [self.rows[0].dot(p), self.rows[1].dot(p), self.rows[2].dot(p)];
-        let s = b[0] + b[1] + b[2];
-        if s != 0.0 && s.is_finite() {
-            let r = 1.0 / s;
-            [b[0] * r, b[1] * r, b[2] * r]
-        } else {
-            [1.0 / 3.0; 3]
+    pub fn perspective(&self, x: f64, y: f64) -> [f32; 3] {
+        match self.kind {
+            Kind::Small { p0, e1, e2, inv_area, q } => {
+                let l = Self::screen(p0, e1, e2, inv_area, x, y);
+                let b = [l[0] * q[0], l[1] * q[1], l[2] * q[2]];
+                let r = 1.0 / (b[0] + b[1] + b[2]);
+                if r.is_finite() { [b[0] * r, b[1] * r, b[2] * r] } else { l }
+            }
+            Kind::General { rows } => {
+                let p = DVec3::new(x, y, 1.0);
+                let b = [rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)];
+                let s = b[0] + b[1] + b[2];
+                if s != 0.0 && s.is_finite() {
+                    let r = 1.0 / s;
+                    [(b[0] * r) as f32, (b[1] * r) as f32, (b[2] * r) as f32]
+                } else {
+                    [1.0 / 3.0; 3]
+                }
+            }
         }
     }
 
     /// The weights for `mode` at NDC point (x, y).
     #[inline]
-    pub fn weights(&self, mode: Mode, x: f64, y: f64) -> [f64; 3] {
+    pub fn weights(&self, mode: Mode, x: f64, y: f64) -> [f32; 3] {
         match mode {
             Mode::Perspective => self.perspective(x, y),
             Mode::Flat => [0.0, 0.0, 1.0],
@@ -76,17 +130,20 @@ impl TriSetup {
         }
     }
 
-    fn affine(&self, x: f64, y: f64) -> [f64; 3] {
+    fn affine(&self, x: f64, y: f64) -> [f32; 3] {
+        if let Kind::Small { p0, e1, e2, inv_area, .. } = self.kind {
+            return Self::screen(p0, e1, e2, inv_area, x, y);
+        }
         let beta = self.perspective(x, y);
         if self.w.iter().all(|&w| w > 0.0) {
-            let s = [beta[0] * self.w[0], beta[1] * self.w[1], beta[2] * self.w[2]];
+            let s = [0, 1, 2].map(|i| beta[i] as f64 * self.w[i]);
             let t = s[0] + s[1] + s[2];
             if t > 0.0 {
-                return [s[0] / t, s[1] / t, s[2] / t];
+                return [(s[0] / t) as f32, (s[1] / t) as f32, (s[2] / t) as f32];
             }
             return beta;
         }
-        self.affine_clipped(x, y).unwrap_or(beta)
+        self.affine_clipped(x, y).map(|w| w.map(|v| v as f32)).unwrap_or(beta)
     }
 
     /// Affine weights over the piece of the near-clipped triangle that contains (x, y).
@@ -156,10 +213,10 @@ mod tests {
         for (i, c) in tri().iter().enumerate() {
             let b = s.perspective((c.x / c.w) as f64, (c.y / c.w) as f64);
             for (k, v) in b.iter().enumerate() {
-                assert!((v - if k == i { 1.0 } else { 0.0 }).abs() < 1e-12, "{b:?}");
+                assert!((v - if k == i { 1.0 } else { 0.0 }).abs() < 1e-6, "{b:?}");
             }
             let a = s.weights(Mode::Affine, (c.x / c.w) as f64, (c.y / c.w) as f64);
-            assert!((a[i] - 1.0).abs() < 1e-12);
+            assert!((a[i] - 1.0).abs() < 1e-6);
         }
     }
 
@@ -169,8 +226,26 @@ mod tests {
         let c = tri();
         let (x, y) = (0.1, 0.2);
         let b = s.perspective(x, y);
-        let p: Vec4 = c[0] * b[0] as f32 + c[1] * b[1] as f32 + c[2] * b[2] as f32;
+        let p: Vec4 = c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
         assert!(((p.x / p.w) as f64 - x).abs() < 1e-6 && ((p.y / p.w) as f64 - y).abs() < 1e-6);
+    }
+
+    #[test]
+    fn small_and_general_paths_agree() {
+        // A small triangle far from the centre, with very different depths per vertex.
+        let c = [Vec4::new(0.30, 0.20, 0.5, 1.0), Vec4::new(0.64, 0.40, 0.9, 2.0), Vec4::new(0.93, 0.66, 2.0, 3.0)];
+        let small = TriSetup::new(c);
+        assert!(matches!(small.kind, Kind::Small { .. }));
+        let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
+        let rows = [h(c[1]).cross(h(c[2])), h(c[2]).cross(h(c[0])), h(c[0]).cross(h(c[1]))];
+        let general = TriSetup { kind: Kind::General { rows }, ..small };
+        for (x, y) in [(0.31, 0.205), (0.305, 0.202), (0.315, 0.21), (0.31, 0.215)] {
+            let (a, b) = (small.perspective(x, y), general.perspective(x, y));
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 2e-6, "{a:?} vs {b:?}");
+            }
+        }
+        assert_eq!(small.front, general.front);
     }
 
     #[test]

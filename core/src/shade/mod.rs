@@ -120,7 +120,6 @@ impl<'a> ShadeContext<'a> {
     #[inline]
     fn shade_sample(&self, s: &Surface<'_>, idx: [usize; 3], setup: &TriSetup, x: f64, y: f64) -> [f32; 4] {
         let wv = setup.weights(self.mode, x, y);
-        let wv = [wv[0] as f32, wv[1] as f32, wv[2] as f32];
         let mesh = s.mesh;
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
@@ -131,12 +130,7 @@ impl<'a> ShadeContext<'a> {
             base.truncate()
         } else {
             // Position is never flat: lighting needs where the sample really is.
-            let wp = if self.mode == Mode::Flat {
-                let w = setup.perspective(x, y);
-                [w[0] as f32, w[1] as f32, w[2] as f32]
-            } else {
-                wv
-            };
+            let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
             let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));
             let mut n = (s.normal_matrix * lerp3(&mesh.normals, idx, wv)).normalize_or(Vec3::Y);
             // Two-sided lighting: a back face is lit as seen from its side.
