@@ -207,7 +207,11 @@ fn run_render(
     let frames = frames.max(1);
     let keep = tessel_core::Outputs { layers: outputs.is_some() };
     for _ in 0..warm {
-        tessel_core::render_with(&prepared, &Cancel::with_deadline(Instant::now() + limits.render_time), keep)?;
+        tessel_core::render_with(
+            &prepared,
+            &Cancel::with_deadline(Instant::now() + limits.render_time),
+            keep,
+        )?;
     }
     let mut times = Vec::with_capacity(frames as usize);
     let mut passes = Vec::with_capacity(frames as usize);

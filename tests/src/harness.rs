@@ -252,7 +252,11 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         background: [0.0; 4],
         ambient: Vec3::ZERO,
         lights: Vec::new(),
-        objects: objects.into_iter().enumerate().map(|(k, o)| drawable(o, &format!("/objects/{k}"))).collect(),
+        objects: objects
+            .into_iter()
+            .enumerate()
+            .map(|(k, o)| drawable(o, &format!("/objects/{k}")))
+            .collect(),
         layers: vec![LayerPlan { name: "main".into(), objects: (0..n).collect() }],
     }
 }

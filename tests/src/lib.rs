@@ -1,5 +1,4 @@
 //! Cross-crate test support: fixture writers and the rendering harness.
 
-
-pub mod harness;
 pub mod glb;
+pub mod harness;

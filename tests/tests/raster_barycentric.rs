@@ -42,17 +42,21 @@ struct Case {
 
 impl Case {
     fn triangle(name: &'static str, tri: [DVec3; 3], model: Mat4) -> Self {
-        Case { name, positions: tri.iter().map(|p| p.as_vec3()).collect(), indices: vec![0, 1, 2], model, outline: None }
+        Case {
+            name,
+            positions: tri.iter().map(|p| p.as_vec3()).collect(),
+            indices: vec![0, 1, 2],
+            model,
+            outline: None,
+        }
     }
 }
 
 fn check(cam: &Camera, case: Case) -> Stats {
     let Case { name, positions, indices, model, outline } = case;
     let m = model.as_dmat4();
-    let colors: Vec<Vec4> = positions
-        .iter()
-        .map(|p| attribute(m.transform_point3(p.as_dvec3())).as_vec3().extend(1.0))
-        .collect();
+    let colors: Vec<Vec4> =
+        positions.iter().map(|p| attribute(m.transform_point3(p.as_dvec3())).as_vec3().extend(1.0)).collect();
     let mesh = harness::mesh(positions, colors, indices);
     // The world plane of the f32 positions the renderer sees (of its first triangle).
     let plane = RayCaster::mesh_triangles(&mesh, model)[0];
@@ -111,7 +115,14 @@ fn patch() -> Case {
     let v = |i: u32, j: u32| j * (n + 1) + i;
     for j in 0..n {
         for i in 0..n {
-            indices.extend_from_slice(&[v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            indices.extend_from_slice(&[
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j),
+                v(i + 1, j + 1),
+                v(i, j + 1),
+            ]);
         }
     }
     let (a, b, c, d) = (corner(0.0, 0.0), corner(1.0, 0.0), corner(1.0, 1.0), corner(0.0, 1.0));
@@ -126,7 +137,8 @@ fn patch() -> Case {
 
 #[test]
 fn linear_attribute_is_reproduced_to_1e5() {
-    let cam = Camera::new(DVec3::new(0.5, 1.2, 2.0), DVec3::new(0.0, 0.0, -3.0), DVec3::Y, 55.0, W, H, 0.1, 100.0);
+    let cam =
+        Camera::new(DVec3::new(0.5, 1.2, 2.0), DVec3::new(0.0, 0.0, -3.0), DVec3::Y, 55.0, W, H, 0.1, 100.0);
     let placed = Mat4::from_scale_rotation_translation(
         Vec3::new(2.6, 1.9, 2.2),
         Quat::from_euler(glam::EulerRot::XYZ, 0.4, -0.9, 0.2),

@@ -90,7 +90,12 @@ fn near_crossers() -> Object {
     let count = positions.len() as u32;
     let mut material = harness::lit(Vec3::ONE, 0.2, 10.0);
     material.alpha = 0.6;
-    Object { mesh: harness::mesh(positions, colors, (0..count).collect()), model: Mat4::IDENTITY, material, cull: Cull::None }
+    Object {
+        mesh: harness::mesh(positions, colors, (0..count).collect()),
+        model: Mat4::IDENTITY,
+        material,
+        cull: Cull::None,
+    }
 }
 
 fn scene() -> Prepared {
@@ -129,10 +134,16 @@ fn frames_are_bit_identical_on_1_2_and_8_threads() {
     assert!(reference.stats.triangles_clipped >= 3, "near-plane crossers should be clipped");
     // Nontrivial: most pixels covered by something, many distinct colours.
     let covered = reference.layers[0].color.pixels.iter().filter(|p| p[3] > 0.0).count();
-    let mut distinct: Vec<u32> = reference.image.pixels.iter().map(|p| p[0].to_bits() ^ p[1].to_bits().rotate_left(11)).collect();
+    let mut distinct: Vec<u32> =
+        reference.image.pixels.iter().map(|p| p[0].to_bits() ^ p[1].to_bits().rotate_left(11)).collect();
     distinct.sort_unstable();
     distinct.dedup();
-    eprintln!("covered {covered} of {} pixels, {} distinct colours, PNG {} bytes", 320 * 240, distinct.len(), ref_png.len());
+    eprintln!(
+        "covered {covered} of {} pixels, {} distinct colours, PNG {} bytes",
+        320 * 240,
+        distinct.len(),
+        ref_png.len()
+    );
     assert!(covered > 320 * 240 / 2 && distinct.len() > 10_000);
     for threads in [2, 8, 1] {
         let t = std::time::Instant::now();
@@ -143,7 +154,13 @@ fn frames_are_bit_identical_on_1_2_and_8_threads() {
             bits(&a.color.pixels) == bits(&b.color.pixels)
                 && a.depth.depth.iter().map(|d| d.to_bits()).eq(b.depth.depth.iter().map(|d| d.to_bits()))
         });
-        let differing = f.image.pixels.iter().zip(&reference.image.pixels).filter(|(a, b)| bits(&[**a]) != bits(&[**b])).count();
+        let differing = f
+            .image
+            .pixels
+            .iter()
+            .zip(&reference.image.pixels)
+            .filter(|(a, b)| bits(&[**a]) != bits(&[**b]))
+            .count();
         eprintln!(
             "{threads} threads: {:.2?}, image identical {same_image} ({differing} pixels differ), layers identical \
              {same_layers}, PNG identical {}",

@@ -130,7 +130,11 @@ fn shared_edges_through_sample_centres_are_drawn_exactly_once() {
                 }
             }
         }
-        eprintln!("{}: {} edge samples, once each, by the owner, over {combos} orderings", case.name, case.samples.len());
+        eprintln!(
+            "{}: {} edge samples, once each, by the owner, over {combos} orderings",
+            case.name,
+            case.samples.len()
+        );
     }
 }
 
@@ -270,7 +274,11 @@ fn full_pipeline_draws_each_shared_edge_sample_once_by_its_owner() {
         let img = harness::layer0(&f);
         for &(i, j) in &case.samples {
             let px = img.get(i, j);
-            assert!(close(px, [1.0, 0.0, 0.0, 1.0]), "{}: pixel ({i}, {j}) = {px:?}, not the owner's red", case.name);
+            assert!(
+                close(px, [1.0, 0.0, 0.0, 1.0]),
+                "{}: pixel ({i}, {j}) = {px:?}, not the owner's red",
+                case.name
+            );
         }
         // And the coverage helper agrees on every pixel.
         let c = cover(&[[case.a, case.b, case.owner_apex], [case.b, case.a, case.other_apex]]);
@@ -285,6 +293,10 @@ fn full_pipeline_draws_each_shared_edge_sample_once_by_its_owner() {
                 assert!(close(px, expect), "{}: pixel ({i}, {j}) = {px:?}, expected {expect:?}", case.name);
             }
         }
-        eprintln!("{}: full pipeline matches the coverage walk on all {} pixels", case.name, VP.width * VP.height);
+        eprintln!(
+            "{}: full pipeline matches the coverage walk on all {} pixels",
+            case.name,
+            VP.width * VP.height
+        );
     }
 }

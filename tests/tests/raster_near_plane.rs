@@ -59,7 +59,9 @@ fn compare(cam: &Camera, tris: &[[DVec3; 3]], colors: &[[Vec4; 3]]) -> Compariso
         for i in 0..cam.width {
             let px = img.get(i, j);
             let d = frame.layers[0].depth.depth[(j * cam.width + i) as usize];
-            if !px.iter().all(|v| v.is_finite()) || !d.is_finite() || !(px[3] == 0.0 || (px[3] - 1.0).abs() < 1e-6)
+            if !px.iter().all(|v| v.is_finite())
+                || !d.is_finite()
+                || !(px[3] == 0.0 || (px[3] - 1.0).abs() < 1e-6)
             {
                 c.bad_pixels += 1;
                 continue;
@@ -104,7 +106,15 @@ fn assert_matches(name: &str, c: &Comparison, min_pixels: u64) {
     eprintln!(
         "{name}: ray {} drawn {} both {} | edge mismatches {} spurious {} missing {} | max colour error \
          {:.2e} | bad pixels {} | clipped {}",
-        c.ray, c.drawn, c.both, c.edge_mismatch, c.spurious, c.missing, c.max_color_err, c.bad_pixels, c.clipped
+        c.ray,
+        c.drawn,
+        c.both,
+        c.edge_mismatch,
+        c.spurious,
+        c.missing,
+        c.max_color_err,
+        c.bad_pixels,
+        c.clipped
     );
     assert_eq!(c.bad_pixels, 0, "{name}: NaN, infinite or fractional-alpha pixels");
     assert_eq!(c.spurious, 0, "{name}: drawn where the triangle is not (mirrored or inverted?)");
@@ -161,7 +171,10 @@ fn triangle_entirely_behind_the_eye_draws_nothing() {
         let c = cam.clip(p);
         (c.x / c.w, c.y / c.w)
     });
-    assert!(naive.iter().all(|&(x, y)| x.abs() < 1.0 && y.abs() < 1.0), "the naive projection should be on screen");
+    assert!(
+        naive.iter().all(|&(x, y)| x.abs() < 1.0 && y.abs() < 1.0),
+        "the naive projection should be on screen"
+    );
     let c = compare(&cam, &[tri], &[[RED, GREEN, BLUE]]);
     eprintln!("behind the eye: drawn {} (naive projection {naive:?})", c.drawn);
     assert_eq!(c.drawn, 0);

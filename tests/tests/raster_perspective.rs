@@ -123,7 +123,9 @@ fn measure(ratio: f64) -> Errors {
 #[test]
 fn perspective_is_exact_and_affine_error_grows_with_depth_ratio() {
     let ratios = [1.0, 2.0, 4.0, 8.0, 16.0];
-    eprintln!("ratio | pixels | persp RMSE (max) LSB | persp 8-bit RMSE (max) | affine RMSE (max) | affine vs screen-space max");
+    eprintln!(
+        "ratio | pixels | persp RMSE (max) LSB | persp 8-bit RMSE (max) | affine RMSE (max) | affine vs screen-space max"
+    );
     let mut table = Vec::new();
     for &r in &ratios {
         let e = measure(r);
@@ -191,7 +193,10 @@ fn flat_mode_gives_the_last_vertex_colour_of_each_triangle() {
             }
         }
     }
-    eprintln!("flat: {} px of triangle 0, {} px of triangle 1, {ambiguous} on the shared edge", counts[0], counts[1]);
+    eprintln!(
+        "flat: {} px of triangle 0, {} px of triangle 1, {ambiguous} on the shared edge",
+        counts[0], counts[1]
+    );
     assert!(counts[0] > 10_000 && counts[1] > 10_000);
     // The diagonal x + y = 256 runs exactly through pixel centres: at most one per row.
     assert!(ambiguous <= 256);

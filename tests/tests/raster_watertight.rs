@@ -405,7 +405,8 @@ fn fan_around_a_centre_vertex_is_watertight() {
 /// as watertight as a shared index).
 #[test]
 fn duplicated_identical_vertices_are_as_watertight_as_shared_ones() {
-    let cam = Camera::new(DVec3::new(0.3, 1.7, 2.9), DVec3::new(0.0, 0.0, -0.5), DVec3::Y, 50.0, FW, FH, 0.1, 50.0);
+    let cam =
+        Camera::new(DVec3::new(0.3, 1.7, 2.9), DVec3::new(0.0, 0.0, -0.5), DVec3::Y, 50.0, FW, FH, 0.1, 50.0);
     let mvp = cam.view_proj.as_mat4();
     let mut world = vec![Vec3::new(0.01, 0.02, -0.03)];
     for k in 0..FAN {
@@ -425,15 +426,18 @@ fn duplicated_identical_vertices_are_as_watertight_as_shared_ones() {
     let a = coverage(&[ClipDraw { clip: &clip_s, indices: &shared, cull: Cull::None }], vp, 64);
     let b = coverage(&[ClipDraw { clip: &clip_u, indices: &unshared, cull: Cull::None }], vp, 64);
     let doubles = a.count.iter().filter(|&&n| n > 1).count();
-    eprintln!("world fan: covered {} samples (shared) / {} (unshared), doubles {doubles}", a.total(), b.total());
+    eprintln!(
+        "world fan: covered {} samples (shared) / {} (unshared), doubles {doubles}",
+        a.total(),
+        b.total()
+    );
     assert!(a.total() > 20_000);
     assert_eq!(doubles, 0);
     assert!(a.count == b.count, "duplicated vertices changed coverage");
     // The disc is convex in the plane and seen from above: no holes within its rim. Check
     // with the snapped rim: inside samples by a margin must be covered.
     let screen = vertex::project(&clip_s, vp);
-    let rim: Vec<(f64, f64)> =
-        screen[1..].iter().map(|s| (s.x as f64 / 256.0, s.y as f64 / 256.0)).collect();
+    let rim: Vec<(f64, f64)> = screen[1..].iter().map(|s| (s.x as f64 / 256.0, s.y as f64 / 256.0)).collect();
     let class = classify_rim(&rim, vp, 1e-6);
     let holes = (0..(FW * FH) as usize).filter(|&k| class[k] == Some(true) && a.count[k] == 0).count();
     eprintln!("world fan: holes {holes}");

@@ -85,7 +85,12 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         // Composite in place, into the bottom layer's memory.
         let mut rest = std::mem::take(&mut layers);
         let mut bottom = rest.remove(0).color;
-        bottom.pixels.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, c)| *c = stack(k, *c, &rest));
+        bottom
+            .pixels
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(k, c)| *c = stack(k, *c, &rest));
         bottom
     };
     passes.push(PassTiming::since("composite".into(), t));

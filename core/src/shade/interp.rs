@@ -233,7 +233,11 @@ mod tests {
     #[test]
     fn small_and_general_paths_agree() {
         // A small triangle far from the centre, with very different depths per vertex.
-        let c = [Vec4::new(0.30, 0.20, 0.5, 1.0), Vec4::new(0.64, 0.40, 0.9, 2.0), Vec4::new(0.93, 0.66, 2.0, 3.0)];
+        let c = [
+            Vec4::new(0.30, 0.20, 0.5, 1.0),
+            Vec4::new(0.64, 0.40, 0.9, 2.0),
+            Vec4::new(0.93, 0.66, 2.0, 3.0),
+        ];
         let small = TriSetup::new(c);
         assert!(matches!(small.kind, Kind::Small { .. }));
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
