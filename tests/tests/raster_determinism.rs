@@ -2,7 +2,7 @@
 //! gives bit-identical float images (final composite, every layer's colour and depth) and
 //! byte-identical PNGs.
 //!
-//! The scene is meant to be where nondeterminism would show: ~42k triangles over several
+//! The scene is meant to be where nondeterminism would show: ~38k triangles over several
 //! binning chunks; 20k coplanar, heavily overlapping triangles (z-fighting) of which half are
 //! exact duplicates of the other half with other colours (exact depth ties across chunks,
 //! decided only by submission order); a lit UV sphere, a box and a ground plane that reaches

@@ -11,11 +11,11 @@
 //!
 //! Flat mode gives exactly the last vertex's colour per triangle.
 
-use glam::{DVec3, Vec3, Vec4};
+use glam::{DVec3, Vec4};
 use tessel_core::image::RgbaImage;
 use tessel_core::output::encode;
 use tessel_core::shade::interp::Mode;
-use tessel_tests::harness::{self, Camera, Object, RayCaster, rmse};
+use tessel_tests::harness::{self, Camera, Object, RayCaster, intersect, rmse};
 
 const N: u32 = 256;
 /// The quad's corners on screen, in NDC.
@@ -29,11 +29,16 @@ fn camera() -> Camera {
 /// the square |x|, |y| ≤ EXTENT in NDC. Vertex k has uv `UV[k]`.
 const UV: [(f32, f32); 4] = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
 
-fn quad(ratio: f64) -> harness::Object {
+/// The quad's corners in world space (f64), in `UV` order.
+fn corners(ratio: f64) -> [DVec3; 4] {
     let t = 30f64.to_radians().tan();
-    let at = |x: f64, y: f64, d: f64| Vec3::new((x * d * t) as f32, (y * d * t) as f32, -d as f32);
+    let at = |x: f64, y: f64, d: f64| DVec3::new(x * d * t, y * d * t, -d);
     let e = EXTENT;
-    let positions = vec![at(-e, -e, 1.0), at(e, -e, 1.0), at(e, e, ratio), at(-e, e, ratio)];
+    [at(-e, -e, 1.0), at(e, -e, 1.0), at(e, e, ratio), at(-e, e, ratio)]
+}
+
+fn quad(ratio: f64) -> harness::Object {
+    let positions = corners(ratio).iter().map(|p| p.as_vec3()).collect();
     let colors = UV.iter().map(|&(u, v)| Vec4::new(u, v, 0.0, 1.0)).collect();
     Object::unlit(harness::mesh(positions, colors, vec![0, 1, 2, 0, 2, 3]))
 }
@@ -62,11 +67,22 @@ fn render(cam: &Camera, mode: Mode, obj: Object) -> (RgbaImage, Vec<u8>) {
     (img, rgba)
 }
 
+/// Where the ray through window point (x, y) meets a mesh: the vertex indices of the
+/// triangle hit and the barycentrics of the hit point.
+type Locate<'a> = dyn Fn(f64, f64) -> Option<([usize; 3], [f64; 3])> + 'a;
+
 fn measure(ratio: f64) -> Errors {
     let cam = camera();
     let obj = quad(ratio);
     let caster = RayCaster::new(cam, RayCaster::mesh_triangles(&obj.mesh, obj.model));
     let tri_idx = [[0usize, 1, 2], [0, 2, 3]];
+    measure_mesh(&cam, obj, &|x, y| caster.cast(x, y).map(|(k, h)| (tri_idx[k], h.bary)))
+}
+
+/// Errors of `obj` (vertex colour = (u, v)) against the analytic reference of `locate`.
+fn measure_mesh(cam: &Camera, obj: Object, locate: &Locate<'_>) -> Errors {
+    let cam = *cam;
+    let uvs: Vec<(f64, f64)> = obj.mesh.colors.iter().map(|c| (c.x as f64, c.y as f64)).collect();
     let (persp, persp8) = render(&cam, Mode::Perspective, obj.clone());
     let (affine, _) = render(&cam, Mode::Affine, obj.clone());
     // Screen-space positions of the vertices, for the affine reference.
@@ -76,17 +92,16 @@ fn measure(ratio: f64) -> Errors {
     for j in 0..N {
         for i in 0..N {
             let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-            let Some((k, hit)) = caster.cast(x, y) else { continue };
+            let Some((idx, bary)) = locate(x, y) else { continue };
             let (pp, pa) = (persp.get(i, j), affine.get(i, j));
             if pp[3] < 0.5 || pa[3] < 0.5 {
                 continue; // an edge pixel the rasterizer left out: no colour to compare
             }
-            let idx = tri_idx[k];
             let uv = |w: [f64; 3]| -> [f64; 2] {
                 let mut r = [0.0; 2];
                 for (v, &wv) in idx.iter().zip(&w) {
-                    r[0] += wv * UV[*v].0 as f64;
-                    r[1] += wv * UV[*v].1 as f64;
+                    r[0] += wv * uvs[*v].0;
+                    r[1] += wv * uvs[*v].1;
                 }
                 r
             };
@@ -95,7 +110,7 @@ fn measure(ratio: f64) -> Errors {
             let area = (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1);
             let l1 = ((x - a.0) * (c.1 - a.1) - (c.0 - a.0) * (y - a.1)) / area;
             let l2 = ((b.0 - a.0) * (y - a.1) - (x - a.0) * (b.1 - a.1)) / area;
-            let e = uv(hit.bary);
+            let e = uv(bary);
             let s = uv([1.0 - l1 - l2, l1, l2]);
             let k8 = ((j * N + i) * 4) as usize;
             for ch in 0..2 {
@@ -123,14 +138,15 @@ fn measure(ratio: f64) -> Errors {
 #[test]
 fn perspective_is_exact_and_affine_error_grows_with_depth_ratio() {
     let ratios = [1.0, 2.0, 4.0, 8.0, 16.0];
-    eprintln!(
-        "ratio | pixels | persp RMSE (max) LSB | persp 8-bit RMSE (max) | affine RMSE (max) | affine vs screen-space max"
+    let mut out = String::from(
+        "two-triangle quad:\nratio | pixels | persp RMSE (max) LSB | persp 8-bit RMSE (max) | affine RMSE (max) | \
+         affine vs screen-space max\n",
     );
     let mut table = Vec::new();
     for &r in &ratios {
         let e = measure(r);
-        eprintln!(
-            "{r:5} | {:6} | {:.2e} ({:.2e}) | {:.3} ({:.2}) | {:8.3} ({:7.3}) | {:.2e}",
+        out += &format!(
+            "{r:5} | {:6} | {:.2e} ({:.2e}) | {:.3} ({:.2}) | {:8.3} ({:7.3}) | {:.2e}\n",
             e.pixels,
             e.persp_rmse,
             e.persp_max,
@@ -142,6 +158,7 @@ fn perspective_is_exact_and_affine_error_grows_with_depth_ratio() {
         );
         table.push(e);
     }
+    eprint!("{out}");
     for (r, e) in ratios.iter().zip(&table) {
         // The quad is the same 204 × 204-pixel square on screen at every ratio.
         assert!(e.pixels > 40_000, "ratio {r}: only {} pixels compared", e.pixels);
@@ -200,4 +217,102 @@ fn flat_mode_gives_the_last_vertex_colour_of_each_triangle() {
     assert!(counts[0] > 10_000 && counts[1] > 10_000);
     // The diagonal x + y = 256 runs exactly through pixel centres: at most one per row.
     assert!(ambiguous <= 256);
+}
+
+/// The same quad cut into n × n cells (vertex (i, j) at the bilinear point (i/n, j/n) of the
+/// corners, colour (i/n, j/n)): small triangles, the shading setup's small-triangle path.
+fn tessellated(ratio: f64, n: usize) -> Object {
+    let c = corners(ratio);
+    let at = |u: f64, v: f64| {
+        c[0] * (1.0 - u) * (1.0 - v) + c[1] * u * (1.0 - v) + c[2] * u * v + c[3] * (1.0 - u) * v
+    };
+    let (mut positions, mut colors) = (Vec::new(), Vec::new());
+    for j in 0..=n {
+        for i in 0..=n {
+            let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+            positions.push(at(u, v).as_vec3());
+            colors.push(Vec4::new(u as f32, v as f32, 0.0, 1.0));
+        }
+    }
+    let vi = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut indices = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (vi(i, j), vi(i + 1, j), vi(i + 1, j + 1), vi(i, j + 1));
+            indices.extend_from_slice(&[a, b, c, a, c, d]);
+        }
+    }
+    Object::unlit(harness::mesh(positions, colors, indices))
+}
+
+#[test]
+fn tessellated_quad_small_triangles_are_perspective_correct_too() {
+    let cam = camera();
+    let n = 48;
+    let mut table = Vec::new();
+    let mut out = format!(
+        "tessellated {n} x {n}: ratio | pixels | persp RMSE (max) LSB | affine RMSE (max) | affine vs screen-space max\n"
+    );
+    for ratio in [1.0, 4.0, 16.0] {
+        let obj = tessellated(ratio, n);
+        let c = corners(ratio);
+        let outline = RayCaster::new(cam, vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]);
+        let tris = RayCaster::mesh_triangles(&obj.mesh, obj.model);
+        let indices = obj.mesh.indices.clone();
+        // Locate the hit on the outline's plane in the (u, v) parameters, then find the small
+        // triangle around it among the neighbouring cells and intersect that one exactly.
+        let locate = |x: f64, y: f64| -> Option<([usize; 3], [f64; 3])> {
+            let (_, hit) = outline.cast(x, y)?;
+            let p = hit.point;
+            let v =
+                if ratio > 1.0 { (-p.z - 1.0) / (ratio - 1.0) } else { (p.y - c[0].y) / (c[3].y - c[0].y) };
+            let (l, r) = (c[0] + (c[3] - c[0]) * v, c[1] + (c[2] - c[1]) * v);
+            let u = (p.x - l.x) / (r.x - l.x);
+            let (ci, cj) = ((u * n as f64).floor() as i64, (v * n as f64).floor() as i64);
+            let d = cam.ray(x, y);
+            let mut best: Option<([usize; 3], [f64; 3])> = None;
+            for cj in cj - 1..=cj + 1 {
+                for ci in ci - 1..=ci + 1 {
+                    if ci < 0 || cj < 0 || ci >= n as i64 || cj >= n as i64 {
+                        continue;
+                    }
+                    for half in 0..2 {
+                        let t = 2 * (cj as usize * n + ci as usize) + half;
+                        let Some(h) = intersect(cam.eye, d, tris[t]) else { continue };
+                        let score = h.bary.iter().copied().fold(f64::INFINITY, f64::min);
+                        let best_score = best
+                            .map_or(f64::NEG_INFINITY, |b| b.1.iter().copied().fold(f64::INFINITY, f64::min));
+                        if score > best_score {
+                            let ix = &indices[3 * t..3 * t + 3];
+                            best = Some(([ix[0] as usize, ix[1] as usize, ix[2] as usize], h.bary));
+                        }
+                    }
+                }
+            }
+            best
+        };
+        let e = measure_mesh(&cam, obj, &locate);
+        out += &format!(
+            "{ratio:5} | {:6} | {:.2e} ({:.2e}) | {:.3} ({:.3}) | {:.2e}\n",
+            e.pixels, e.persp_rmse, e.persp_max, e.affine_rmse, e.affine_max, e.affine_self_max
+        );
+        table.push((ratio, e));
+    }
+    eprint!("{out}");
+    let mut affine = Vec::new();
+    for (ratio, e) in table {
+        assert!(e.pixels > 40_000, "ratio {ratio}: only {} pixels compared", e.pixels);
+        assert!(e.persp_rmse < 1e-4, "ratio {ratio}: perspective RMSE {} LSB", e.persp_rmse);
+        assert!(e.persp_max < 1e-3, "ratio {ratio}: perspective max error {} LSB", e.persp_max);
+        assert!(
+            e.persp8_rmse < 0.5 && e.persp8_max <= 0.52,
+            "ratio {ratio}: 8-bit {} / {}",
+            e.persp8_rmse,
+            e.persp8_max
+        );
+        assert!(e.affine_self_max < 1e-3, "ratio {ratio}: affine vs screen space {} LSB", e.affine_self_max);
+        affine.push(e.affine_rmse);
+    }
+    // Small triangles make affine's error small, but it still grows with the ratio.
+    assert!(affine[0] < 1e-3 && affine[1] > affine[0] && affine[2] > affine[1], "affine RMSE {affine:?}");
 }

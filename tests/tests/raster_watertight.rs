@@ -6,7 +6,10 @@
 //!     (computed exactly from the snapped boundary vertices), nothing outside;
 //! (b) a 64-triangle fan around a centre (a disc with irrational-ish vertices, per-vertex w):
 //!     every sample inside the polygon by more than 1/256 sample is covered once, outside by
-//!     more than that never, no sample twice; at two tile sizes, identically.
+//!     more than that never, no sample twice; at two tile sizes, identically;
+//! (c) a ground grid that reaches behind the eye and far outside the guard band, seen from
+//!     three rolled views with the near plane's cut on screen: shared edges clipped by the
+//!     homogeneous clipper from both sides still leave no crack and no overlap.
 //!
 //! Both windings, and every culling mode (a culled mesh draws nothing at all).
 
@@ -442,4 +445,126 @@ fn duplicated_identical_vertices_are_as_watertight_as_shared_ones() {
     let holes = (0..(FW * FH) as usize).filter(|&k| class[k] == Some(true) && a.count[k] == 0).count();
     eprintln!("world fan: holes {holes}");
     assert_eq!(holes, 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// (c) a grid that needs clipping: through the near plane and out of the guard band
+// ---------------------------------------------------------------------------------------------
+
+/// A ground grid (y = 0 exactly, so its f32 vertices are exactly coplanar) of `n` × `n` quads
+/// over x ∈ [−half, half], z ∈ [z0, z1], seen from `cam`: clip-space vertices and indices.
+fn ground_grid(cam: &Camera, n: usize, half: f64, z0: f64, z1: f64) -> (Vec<Vec4>, Vec<u32>) {
+    let mvp = cam.view_proj.as_mat4();
+    let mut clip = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            // Slightly irregular spacing, still monotone, so no edge is aligned with another.
+            let u = (i as f64 + 0.3 * (hash01(i as u64) - 0.5) * (i > 0 && i < n) as u8 as f64) / n as f64;
+            let v =
+                (j as f64 + 0.3 * (hash01(j as u64 + 7777) - 0.5) * (j > 0 && j < n) as u8 as f64) / n as f64;
+            let p = Vec3::new((-half + 2.0 * half * u) as f32, 0.0, (z1 + (z0 - z1) * v) as f32);
+            clip.push(mvp * p.extend(1.0));
+        }
+    }
+    let vi = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut indices = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (vi(i, j), vi(i + 1, j), vi(i + 1, j + 1), vi(i, j + 1));
+            if (i + j) % 2 == 0 {
+                indices.extend_from_slice(&[a, b, c, a, c, d]);
+            } else {
+                indices.extend_from_slice(&[a, b, d, b, c, d]);
+            }
+        }
+    }
+    (clip, indices)
+}
+
+#[test]
+fn clipped_grid_through_the_near_plane_and_guard_band_is_watertight() {
+    let (w, h) = (512u32, 384u32);
+    // Low over a large ground, looking down so that the near plane (1 m) cuts the ground on
+    // screen: the grid reaches 10 m behind the eye (near-plane clipping) and 60 m to each side
+    // (far outside the ±8 NDC guard band), but only 6 m ahead, so that no snapped far-away
+    // sliver folds over (checked below).
+    for (k, (eye, target)) in [
+        (DVec3::new(0.0, 0.5, 0.0), DVec3::new(0.0, -1.0, -2.6)),
+        (DVec3::new(0.013, 0.45, 0.021), DVec3::new(0.4, -1.2, -2.0)),
+        (DVec3::new(-0.37, 0.55, 0.11), DVec3::new(-1.4, -0.9, -1.5)),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        // Rolled, so that the near plane's cut is not a horizontal line on screen.
+        let up = DVec3::new(0.3 * k as f64 - 0.25, 1.0, 0.0);
+        clipped_grid_case(k, Camera::new(eye, target, up, 60.0, w, h, 1.0, 100.0));
+    }
+}
+
+fn clipped_grid_case(k: usize, cam: Camera) {
+    let (w, h) = (cam.width, cam.height);
+    let vp = Viewport { width: w, height: h };
+    let (half, z0, z1) = (60.0, -6.0, 10.0);
+    let n = 400;
+    let (clip, indices) = ground_grid(&cam, n, half, z0, z1);
+    // Precondition: no unclipped triangle flips orientation when snapped (a fold-over would
+    // legitimately cover samples twice). Front faces have negative area in y-down space.
+    let screen = vertex::project(&clip, vp);
+    let folded = indices
+        .chunks_exact(3)
+        .filter(|t| {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|k| screen[k as usize]);
+            a.out | b.out | c.out == 0
+                && (b.x as i64 - a.x as i64) * (c.y as i64 - a.y as i64)
+                    - (b.y as i64 - a.y as i64) * (c.x as i64 - a.x as i64)
+                    >= 0
+        })
+        .count();
+    assert_eq!(folded, 0, "view {k}: the test grid has folded triangles");
+    // Inside analytically: the ray's hit on y = 0 is inside the rectangle and within the near
+    // and far planes; "near the boundary" when that changes within 1/256 sample.
+    let inside = |x: f64, y: f64| -> bool {
+        let d = cam.ray(x, y);
+        if d.y >= 0.0 {
+            return false;
+        }
+        let p = cam.eye + d * (-cam.eye.y / d.y);
+        p.x.abs() <= half && p.z >= z0 && p.z <= z1 && cam.in_depth_range(p)
+    };
+    let eps = 1.0 / 256.0;
+    let mut class = vec![None; (w * h) as usize];
+    for j in 0..h {
+        for i in 0..w {
+            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+            let c = inside(x, y);
+            let near = (0..8).any(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                inside(x + eps * a.cos(), y + eps * a.sin()) != c
+            });
+            class[(j * w + i) as usize] = if near { None } else { Some(c) };
+        }
+    }
+    for cull in [Cull::None, Cull::Back] {
+        let c = coverage(&[ClipDraw { clip: &clip, indices: &indices, cull }], vp, 64);
+        let t = tally(&c, &class);
+        eprintln!(
+            "clipped ground grid {k} cull={cull:?}: {} triangles, {} clipped, {} pieces rasterized; covered {} \
+             samples, {} inside, holes {}, doubles {}, outside hits {}, near-boundary {}",
+            indices.len() / 3,
+            c.stats.triangles_clipped,
+            c.stats.triangles_rasterized,
+            c.total(),
+            t.inside,
+            t.holes,
+            t.doubles,
+            t.outside_hits,
+            t.boundary
+        );
+        assert!(c.stats.triangles_clipped > 100, "the grid should need clipping");
+        assert!(t.inside > (w * h) as u64 / 8, "view {k}: only {} samples inside", t.inside);
+        assert_eq!(t.doubles, 0, "cull={cull:?}: samples covered twice along clipped shared edges");
+        assert_eq!(t.holes, 0, "cull={cull:?}: cracks along clipped shared edges");
+        assert_eq!(t.outside_hits, 0, "cull={cull:?}: samples covered outside the visible ground");
+    }
 }

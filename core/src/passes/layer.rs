@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
 use crate::output::resolve::box_filter;
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
-use crate::shade::{ShadeContext, Surface};
+use crate::shade::{ShadeContext, ShadeScratch, Surface};
 
 /// Tile side in samples, before rounding to whole pixels.
 const TILE_SAMPLES: u32 = 64;
@@ -68,9 +68,13 @@ pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(
     let mut depth = vec![1.0f32; w * h];
     // Each band of tiles owns its rows of the layer's colour and depth.
     let band_px = (tile / s) as usize * w;
-    let bands: Vec<_> = color.chunks_mut(band_px).zip(depth.chunks_mut(band_px)).collect();
-    let stats = raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d)| {
-        let samples = ctx.shade_tile(vis);
+    let bands: Vec<_> = color
+        .chunks_mut(band_px)
+        .zip(depth.chunks_mut(band_px))
+        .map(|(c, d)| (c, d, ShadeScratch::default()))
+        .collect();
+    let stats = raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch)| {
+        let samples = ctx.shade_tile(vis, scratch);
         let (c, d) = box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s);
         let (x0, tw, th) = ((vis.rect.x0 / s) as usize, (vis.rect.w / s) as usize, (vis.rect.h / s) as usize);
         for row in 0..th {

@@ -15,7 +15,7 @@ use crate::cancel::Cancel;
 use crate::error::Result;
 
 /// Triangles per chunk.
-const CHUNK: usize = 8192;
+const CHUNK: usize = 32768;
 
 struct Chunk {
     /// The chunk's set-up triangles, in submission order.

@@ -84,12 +84,12 @@ pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<
         return None;
     }
     // Depth plane through the three snapped vertices, in sample units, relative to vertex 0.
-    let (ex1, ey1) = ((x[1] - x[0]) as f64, (y[1] - y[0]) as f64);
-    let (ex2, ey2) = ((x[2] - x[0]) as f64, (y[2] - y[0]) as f64);
-    let (dz1, dz2) = ((v[1].z - v[0].z) as f64, (v[2].z - v[0].z) as f64);
-    let k = ONE as f64 / area as f64;
-    let dzdx = ((dz1 * ey2 - dz2 * ey1) * k) as f32;
-    let dzdy = ((ex1 * dz2 - ex2 * dz1) * k) as f32;
+    let (ex1, ey1) = ((x[1] - x[0]) as f32, (y[1] - y[0]) as f32);
+    let (ex2, ey2) = ((x[2] - x[0]) as f32, (y[2] - y[0]) as f32);
+    let (dz1, dz2) = (v[1].z - v[0].z, v[2].z - v[0].z);
+    let k = ONE as f32 / area as f32;
+    let dzdx = (dz1 * ey2 - dz2 * ey1) * k;
+    let dzdy = (ex1 * dz2 - ex2 * dz1) * k;
     let tri = Tri { x, y, z: v[0].z, dzdx, dzdy, id };
     Some((tri, [b[0] as u32, b[1] as u32, b[2] as u32, b[3] as u32]))
 }

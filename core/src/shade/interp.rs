@@ -59,25 +59,36 @@ enum Kind {
 
 impl TriSetup {
     /// Sets up the triangle with clip-space vertices `c`.
-    #[inline]
+    #[inline(always)]
     pub fn new(c: [Vec4; 3]) -> Self {
         let w = [c[0].w as f64, c[1].w as f64, c[2].w as f64];
         if c[0].w > 0.0 && c[1].w > 0.0 && c[2].w > 0.0 {
-            let q = [1.0 / w[0], 1.0 / w[1], 1.0 / w[2]];
-            let p = [0, 1, 2].map(|i| [c[i].x as f64 * q[i], c[i].y as f64 * q[i]]);
-            let e1 = [(p[1][0] - p[0][0]) as f32, (p[1][1] - p[0][1]) as f32];
-            let e2 = [(p[2][0] - p[0][0]) as f32, (p[2][1] - p[0][1]) as f32];
-            let extent = e1[0].abs().max(e1[1].abs()).max(e2[0].abs()).max(e2[1].abs());
-            let area = e1[0] * e2[1] - e1[1] * e2[0];
-            if extent < SMALL_NDC && area != 0.0 && area.is_finite() {
+            // Vertex positions in NDC, relative to vertex 0 (in f64 for the subtraction).
+            let wp = w[0] * w[1] * w[2];
+            let xy = |i: usize, o: [f64; 2]| {
+                let (a, b) = ([1, 0, 0][i], [2, 2, 1][i]);
+                let k = w[a] * w[b];
+                // x_i / w_i = x_i · (w_a w_b) / (w_0 w_1 w_2): one division for all three.
+                [c[i].x as f64 * k - o[0], c[i].y as f64 * k - o[1]]
+            };
+            let p0w = xy(0, [0.0, 0.0]);
+            let (e1w, e2w) = (xy(1, p0w), xy(2, p0w));
+            // Everything above is scaled by w_0 w_1 w_2; area by its square.
+            let extent = e1w[0].abs().max(e1w[1].abs()).max(e2w[0].abs()).max(e2w[1].abs());
+            let area_w = e1w[0] * e2w[1] - e1w[1] * e2w[0];
+            if extent < SMALL_NDC as f64 * wp && area_w != 0.0 && area_w.is_finite() {
+                let inv = 1.0 / (wp * area_w);
+                let s = area_w * inv; // 1 / (w_0 w_1 w_2)
+                let e1 = [(e1w[0] * s) as f32, (e1w[1] * s) as f32];
+                let e2 = [(e2w[0] * s) as f32, (e2w[1] * s) as f32];
                 let kind = Kind::Small {
-                    p0: p[0],
+                    p0: [p0w[0] * s, p0w[1] * s],
                     e1,
                     e2,
-                    inv_area: 1.0 / area,
-                    q: [q[0] as f32, q[1] as f32, q[2] as f32],
+                    inv_area: (wp * wp * wp * inv) as f32,
+                    q: [(w[1] * w[2] * s) as f32, (w[0] * w[2] * s) as f32, (w[0] * w[1] * s) as f32],
                 };
-                return TriSetup { kind, w, clip: c, front: area > 0.0 };
+                return TriSetup { kind, w, clip: c, front: area_w > 0.0 };
             }
         }
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);

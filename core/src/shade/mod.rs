@@ -67,6 +67,14 @@ pub struct ShadeContext<'a> {
     pub grid: Viewport,
 }
 
+/// Reusable per-worker memory of [`ShadeContext::shade_tile`].
+#[derive(Debug, Default)]
+pub struct ShadeScratch {
+    slot: Vec<u32>,
+    ids: Vec<u32>,
+    setups: Vec<(u32, [usize; 3], TriSetup)>,
+}
+
 impl<'a> ShadeContext<'a> {
     /// The index of the surface holding triangle `id`.
     fn surface_of(&self, id: u32) -> usize {
@@ -74,44 +82,57 @@ impl<'a> ShadeContext<'a> {
     }
 
     /// Shades every sample of `vis`: premultiplied linear RGBA, row-major within the tile.
-    pub fn shade_tile(&self, vis: &VisTile<'_>) -> Vec<[f32; 4]> {
+    ///
+    /// Three passes over the tile, so that the per-triangle setups (long dependent chains with
+    /// a division) are independent of one another and overlap in the CPU: find the runs of
+    /// samples per triangle, set every run's triangle up, then shade the samples.
+    pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch) -> Vec<[f32; 4]> {
         let r = vis.rect;
-        let mut out = vec![[0.0f32; 4]; (r.w * r.h) as usize];
+        let n = (r.w * r.h) as usize;
+        let mut out = vec![[0.0f32; 4]; n];
         if self.surfaces.is_empty() {
             return out;
         }
-        // The current surface's id range and the current triangle, cached across samples.
+        // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
+        let ShadeScratch { slot, ids, setups } = scratch;
+        slot.clear();
+        ids.clear();
+        let mut last = EMPTY;
+        for &id in vis.ids {
+            if id != EMPTY && id != last {
+                ids.push(id);
+                last = id;
+            }
+            slot.push(if id == EMPTY { u32::MAX } else { ids.len() as u32 - 1 });
+        }
+        // 2. One setup per run.
+        setups.clear();
         let mut sk = 0usize;
         let mut s_lo = self.surfaces[0].first_id;
         let mut s_hi = self.surfaces.get(1).map_or(u32::MAX, |s| s.first_id);
-        let mut cur_id = EMPTY;
-        let mut idx = [0usize; 3];
-        let mut setup = TriSetup::new([Vec4::W; 3]);
+        for &id in ids.iter() {
+            if id < s_lo || id >= s_hi {
+                sk = self.surface_of(id);
+                s_lo = self.surfaces[sk].first_id;
+                s_hi = self.surfaces.get(sk + 1).map_or(u32::MAX, |s| s.first_id);
+            }
+            let surface = &self.surfaces[sk];
+            let t = (id - s_lo) as usize;
+            let ix = &surface.mesh.indices[3 * t..3 * t + 3];
+            let idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
+            let setup = TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
+            setups.push((sk as u32, idx, setup));
+        }
+        // 3. Shade.
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         for j in 0..r.h {
             let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
             let row = (j * r.w) as usize;
             for i in 0..r.w {
                 let k = row + i as usize;
-                let id = vis.ids[k];
-                if id == EMPTY {
-                    continue;
-                }
-                if id != cur_id {
-                    if id < s_lo || id >= s_hi {
-                        sk = self.surface_of(id);
-                        s_lo = self.surfaces[sk].first_id;
-                        s_hi = self.surfaces.get(sk + 1).map_or(u32::MAX, |s| s.first_id);
-                    }
-                    let surface = &self.surfaces[sk];
-                    let t = (id - s_lo) as usize;
-                    let ix = &surface.mesh.indices[3 * t..3 * t + 3];
-                    idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
-                    setup = TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
-                    cur_id = id;
-                }
+                let Some((sk, idx, setup)) = setups.get(slot[k] as usize) else { continue };
                 let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
-                out[k] = self.shade_sample(&self.surfaces[sk], idx, &setup, x, y);
+                out[k] = self.shade_sample(&self.surfaces[*sk as usize], *idx, setup, x, y);
             }
         }
         out
@@ -142,7 +163,8 @@ impl<'a> ShadeContext<'a> {
                 SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
             blinn_phong(self.lights, self.ambient, &params, p, n, v)
         };
-        let a = base.w.clamp(0.0, 1.0);
+        // Weights sum to 1 only to rounding: an opaque surface must stay exactly opaque.
+        let a = if base.w > 1.0 - 1e-6 { 1.0 } else { base.w.max(0.0) };
         [rgb.x * a, rgb.y * a, rgb.z * a, a]
     }
 }
