@@ -4,28 +4,38 @@
 //! premultiplied linear light; an uncovered sample counts as transparent black, so alpha is the
 //! covered fraction. Depth keeps the nearest sample (1 where nothing was drawn).
 
+/// Where a resolved tile goes: rows of `dst_c` / `dst_d` (`stride` pixels apart), starting at
+/// column `x0` of row 0.
+pub struct Dest<'a> {
+    /// Colour rows.
+    pub color: &'a mut [[f32; 4]],
+    /// Depth rows.
+    pub depth: &'a mut [f32],
+    /// Pixels per row.
+    pub stride: usize,
+    /// First column.
+    pub x0: usize,
+}
+
 /// Box-filters `samples` (`sw` × `sh`, row-major) with `s` × `s` samples per pixel into
-/// `(sw / s) × (sh / s)` pixels; `depth` likewise by minimum.
-pub fn box_filter(
-    samples: Vec<[f32; 4]>,
-    depth: &[f32],
-    sw: u32,
-    sh: u32,
-    s: u32,
-) -> (Vec<[f32; 4]>, Vec<f32>) {
+/// `(sw / s) × (sh / s)` pixels of `dst`; `depth` likewise by minimum.
+pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32, dst: Dest<'_>) {
+    let (pw, ph) = ((sw / s) as usize, (sh / s) as usize);
     if s == 1 {
-        return (samples, depth.to_vec());
+        for row in 0..ph {
+            let d = row * dst.stride + dst.x0;
+            dst.color[d..d + pw].copy_from_slice(&samples[row * pw..(row + 1) * pw]);
+            dst.depth[d..d + pw].copy_from_slice(&depth[row * pw..(row + 1) * pw]);
+        }
+        return;
     }
-    let (pw, ph) = (sw / s, sh / s);
-    let mut colour = vec![[0.0f32; 4]; (pw * ph) as usize];
-    let mut near = vec![1.0f32; (pw * ph) as usize];
     let inv = 1.0 / (s * s) as f32;
     for py in 0..ph {
         for px in 0..pw {
             let mut acc = [0.0f32; 4];
             let mut d = 1.0f32;
-            for j in 0..s {
-                let row = ((py * s + j) * sw + px * s) as usize;
+            for j in 0..s as usize {
+                let row = (py * s as usize + j) * sw as usize + px * s as usize;
                 for i in 0..s as usize {
                     let c = samples[row + i];
                     acc[0] += c[0];
@@ -35,12 +45,11 @@ pub fn box_filter(
                     d = d.min(depth[row + i]);
                 }
             }
-            let k = (py * pw + px) as usize;
-            colour[k] = acc.map(|v| v * inv);
-            near[k] = d;
+            let k = py * dst.stride + dst.x0 + px;
+            dst.color[k] = acc.map(|v| v * inv);
+            dst.depth[k] = d;
         }
     }
-    (colour, near)
 }
 
 #[cfg(test)]
@@ -48,8 +57,10 @@ mod tests {
     #[test]
     fn half_covered_pixel_has_half_alpha() {
         let s = [[1.0, 1.0, 1.0, 1.0], [0.0; 4], [1.0, 1.0, 1.0, 1.0], [0.0; 4]];
-        let (c, d) = super::box_filter(s.to_vec(), &[0.5, 1.0, 0.25, 1.0], 2, 2, 2);
-        assert_eq!(c, vec![[0.5, 0.5, 0.5, 0.5]]);
-        assert_eq!(d, vec![0.25]);
+        let (mut c, mut d) = (vec![[9.0; 4]; 2], vec![9.0; 2]);
+        let dst = super::Dest { color: &mut c, depth: &mut d, stride: 2, x0: 1 };
+        super::box_filter(&s, &[0.5, 1.0, 0.25, 1.0], 2, 2, 2, dst);
+        assert_eq!(c, vec![[9.0; 4], [0.5, 0.5, 0.5, 0.5]]);
+        assert_eq!(d, vec![9.0, 0.25]);
     }
 }

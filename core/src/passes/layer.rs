@@ -13,7 +13,7 @@ use super::prepare::{LayerPlan, Prepared};
 use crate::cancel::Cancel;
 use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
-use crate::output::resolve::box_filter;
+use crate::output::resolve::{Dest, box_filter};
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
 use crate::shade::{ShadeContext, ShadeScratch, Surface};
 
@@ -71,18 +71,14 @@ pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(
     let bands: Vec<_> = color
         .chunks_mut(band_px)
         .zip(depth.chunks_mut(band_px))
-        .map(|(c, d)| (c, d, ShadeScratch::default()))
+        .map(|(c, d)| (c, d, ShadeScratch::default(), Vec::new()))
         .collect();
-    let stats = raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch)| {
-        let samples = ctx.shade_tile(vis, scratch);
-        let (c, d) = box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s);
-        let (x0, tw, th) = ((vis.rect.x0 / s) as usize, (vis.rect.w / s) as usize, (vis.rect.h / s) as usize);
-        for row in 0..th {
-            let dst = row * w + x0;
-            band_c[dst..dst + tw].copy_from_slice(&c[row * tw..(row + 1) * tw]);
-            band_d[dst..dst + tw].copy_from_slice(&d[row * tw..(row + 1) * tw]);
-        }
-    })?;
+    let stats =
+        raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
+            ctx.shade_tile(vis, scratch, samples);
+            let dst = Dest { color: band_c, depth: band_d, stride: w, x0: (vis.rect.x0 / s) as usize };
+            box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
+        })?;
     let color = RgbaImage { width: p.width, height: p.height, pixels: color };
     let depth = DepthImage { width: p.width, height: p.height, depth };
     Ok((LayerImage { name: plan.name.clone(), color, depth }, stats))

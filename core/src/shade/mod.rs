@@ -81,17 +81,19 @@ impl<'a> ShadeContext<'a> {
         self.surfaces.partition_point(|s| s.first_id <= id).saturating_sub(1)
     }
 
-    /// Shades every sample of `vis`: premultiplied linear RGBA, row-major within the tile.
+    /// Shades every sample of `vis` into `out`: premultiplied linear RGBA, row-major within the
+    /// tile (transparent black where no triangle is).
     ///
     /// Three passes over the tile, so that the per-triangle setups (long dependent chains with
     /// a division) are independent of one another and overlap in the CPU: find the runs of
     /// samples per triangle, set every run's triangle up, then shade the samples.
-    pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch) -> Vec<[f32; 4]> {
+    pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch, out: &mut Vec<[f32; 4]>) {
         let r = vis.rect;
         let n = (r.w * r.h) as usize;
-        let mut out = vec![[0.0f32; 4]; n];
+        out.clear();
+        out.resize(n, [0.0; 4]);
         if self.surfaces.is_empty() {
-            return out;
+            return;
         }
         // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
         let ShadeScratch { slot, ids, setups } = scratch;
@@ -135,7 +137,6 @@ impl<'a> ShadeContext<'a> {
                 out[k] = self.shade_sample(&self.surfaces[*sk as usize], *idx, setup, x, y);
             }
         }
-        out
     }
 
     #[inline]
