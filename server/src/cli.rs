@@ -17,6 +17,18 @@ use crate::timings::Timings;
 /// The default scene, embedded.
 pub const DEFAULT_SCENE: &str = include_str!("../../fixtures/default/scene.json");
 
+/// The maps and models the default scene names, embedded with it.
+pub const DEFAULT_ASSETS: &[(&str, &[u8])] = &[("Duck.glb", include_bytes!("../../fixtures/gltf/Duck.glb"))];
+
+/// The default scene's assets.
+pub fn default_assets() -> tessel_core::Assets {
+    let mut a = tessel_core::Assets::new();
+    for (name, bytes) in DEFAULT_ASSETS {
+        a.insert(*name, bytes.to_vec());
+    }
+    a
+}
+
 #[derive(Parser)]
 #[command(
     name = "tessel",
@@ -148,9 +160,8 @@ fn maps_dir(scene: &Path, maps: Option<&Path>) -> PathBuf {
 fn render_default() -> Result<(), Fail> {
     let out = PathBuf::from("out/default.png");
     std::fs::create_dir_all("out").map_err(|e| Fail(1, format!("out/: {e}")))?;
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/default");
     let scene = scene::parse(DEFAULT_SCENE.as_bytes())?;
-    let assets = load_assets(&scene, &dir).map_err(|m| Fail(1, m))?;
+    let assets = default_assets();
     let t = Instant::now();
     let frame =
         tessel_core::render_scene(DEFAULT_SCENE.as_bytes(), &assets, &Limits::default(), &Cancel::new())?;

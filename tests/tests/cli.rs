@@ -117,3 +117,14 @@ fn the_embedded_default_scene_is_the_fixture() {
     let fixture = std::fs::read_to_string(fixtures().join("default/scene.json")).unwrap();
     assert_eq!(tessel_server::cli::DEFAULT_SCENE, fixture);
 }
+
+#[test]
+fn the_default_scene_renders_from_embedded_assets_alone() {
+    let json = tessel_server::cli::DEFAULT_SCENE.as_bytes();
+    let assets = tessel_server::cli::default_assets();
+    let scene = tessel_core::scene::parse(json).unwrap();
+    assert!(tessel_core::scene::missing_assets(&scene, &assets).is_empty());
+    let frame = tessel_core::render_scene(json, &assets, &tessel_core::Limits::default(), &tessel_core::Cancel::new())
+        .unwrap();
+    assert!(frame.stats.triangles_in > 10_000, "the duck is in");
+}

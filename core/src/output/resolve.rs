@@ -4,28 +4,41 @@
 //! premultiplied linear light; an uncovered sample counts as transparent black, so alpha is the
 //! covered fraction. Depth keeps the nearest sample (1 where nothing was drawn).
 
+use crate::composite::Operator;
+
 /// Where a resolved tile goes: rows of `dst_c` / `dst_d` (`stride` pixels apart), starting at
 /// column `x0` of row 0.
 pub struct Dest<'a> {
     /// Colour rows.
     pub color: &'a mut [[f32; 4]],
-    /// Depth rows.
-    pub depth: &'a mut [f32],
+    /// Depth rows, if depth is kept.
+    pub depth: Option<&'a mut [f32]>,
     /// Pixels per row.
     pub stride: usize,
     /// First column.
     pub x0: usize,
+    /// Composite every pixel over this premultiplied colour as it is stored.
+    pub over: Option<[f32; 4]>,
 }
 
 /// Box-filters `samples` (`sw` × `sh`, row-major) with `s` × `s` samples per pixel into
 /// `(sw / s) × (sh / s)` pixels of `dst`; `depth` likewise by minimum.
-pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32, dst: Dest<'_>) {
+pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32, mut dst: Dest<'_>) {
     let (pw, ph) = ((sw / s) as usize, (sh / s) as usize);
+    let over = |c: [f32; 4]| match dst.over {
+        Some(bg) => Operator::Over.pixel(c, bg),
+        None => c,
+    };
     if s == 1 {
         for row in 0..ph {
             let d = row * dst.stride + dst.x0;
-            dst.color[d..d + pw].copy_from_slice(&samples[row * pw..(row + 1) * pw]);
-            dst.depth[d..d + pw].copy_from_slice(&depth[row * pw..(row + 1) * pw]);
+            let src = &samples[row * pw..(row + 1) * pw];
+            for (o, &c) in dst.color[d..d + pw].iter_mut().zip(src) {
+                *o = over(c);
+            }
+            if let Some(dd) = dst.depth.as_deref_mut() {
+                dd[d..d + pw].copy_from_slice(&depth[row * pw..(row + 1) * pw]);
+            }
         }
         return;
     }
@@ -46,8 +59,10 @@ pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32,
                 }
             }
             let k = py * dst.stride + dst.x0 + px;
-            dst.color[k] = acc.map(|v| v * inv);
-            dst.depth[k] = d;
+            dst.color[k] = over(acc.map(|v| v * inv));
+            if let Some(dd) = dst.depth.as_deref_mut() {
+                dd[k] = d;
+            }
         }
     }
 }
@@ -58,7 +73,7 @@ mod tests {
     fn half_covered_pixel_has_half_alpha() {
         let s = [[1.0, 1.0, 1.0, 1.0], [0.0; 4], [1.0, 1.0, 1.0, 1.0], [0.0; 4]];
         let (mut c, mut d) = (vec![[9.0; 4]; 2], vec![9.0; 2]);
-        let dst = super::Dest { color: &mut c, depth: &mut d, stride: 2, x0: 1 };
+        let dst = super::Dest { color: &mut c, depth: Some(&mut d), stride: 2, x0: 1, over: None };
         super::box_filter(&s, &[0.5, 1.0, 0.25, 1.0], 2, 2, 2, dst);
         assert_eq!(c, vec![[9.0; 4], [0.5, 0.5, 0.5, 0.5]]);
         assert_eq!(d, vec![9.0, 0.25]);

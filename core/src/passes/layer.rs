@@ -20,8 +20,23 @@ use crate::shade::{ShadeContext, ShadeScratch, Surface};
 /// Tile side in samples, before rounding to whole pixels.
 const TILE_SAMPLES: u32 = 64;
 
+/// How a layer pass stores its result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LayerTarget {
+    /// Composite the layer over this premultiplied colour as it is written (a one-layer frame
+    /// whose layer is not an output), instead of storing the bare layer.
+    pub over: Option<[f32; 4]>,
+    /// Store depth (else the depth image is empty).
+    pub depth: bool,
+}
+
 /// Renders `plan`'s objects.
-pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(LayerImage, RasterStats)> {
+pub fn render_layer(
+    p: &Prepared,
+    plan: &LayerPlan,
+    target: LayerTarget,
+    cancel: &Cancel,
+) -> Result<(LayerImage, RasterStats)> {
     let s = p.samples_per_axis;
     let grid = Viewport { width: p.width * s, height: p.height * s };
     let objects: Vec<_> = plan.objects.iter().map(|&o| &p.objects[o]).collect();
@@ -65,18 +80,24 @@ pub fn render_layer(p: &Prepared, plan: &LayerPlan, cancel: &Cancel) -> Result<(
     let tile = (TILE_SAMPLES / s).max(1) * s;
     let (w, h) = (p.width as usize, p.height as usize);
     let mut color = vec![[0.0f32; 4]; w * h];
-    let mut depth = vec![1.0f32; w * h];
+    let mut depth = vec![1.0f32; if target.depth { w * h } else { 0 }];
     // Each band of tiles owns its rows of the layer's colour and depth.
     let band_px = (tile / s) as usize * w;
+    let depth_bands: Vec<&mut [f32]> = if target.depth {
+        depth.chunks_mut(band_px).collect()
+    } else {
+        (0..color.len().div_ceil(band_px)).map(|_| <&mut [f32]>::default()).collect()
+    };
     let bands: Vec<_> = color
         .chunks_mut(band_px)
-        .zip(depth.chunks_mut(band_px))
+        .zip(depth_bands)
         .map(|(c, d)| (c, d, ShadeScratch::default(), Vec::new()))
         .collect();
     let stats =
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
             ctx.shade_tile(vis, scratch, samples);
-            let dst = Dest { color: band_c, depth: band_d, stride: w, x0: (vis.rect.x0 / s) as usize };
+            let depth = if target.depth { Some(&mut **band_d) } else { None };
+        let dst = Dest { color: band_c, depth, stride: w, x0: (vis.rect.x0 / s) as usize, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
         })?;
     let color = RgbaImage { width: p.width, height: p.height, pixels: color };

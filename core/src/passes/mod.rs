@@ -56,9 +56,12 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         threads: rayon::current_num_threads() as u32,
         ..Default::default()
     };
+    // A lone layer that is not an output goes over the background as it is written.
+    let fused = !outputs.layers && p.layers.len() == 1;
+    let target = layer::LayerTarget { over: fused.then_some(p.background), depth: outputs.layers };
     for plan in &p.layers {
         let t = Instant::now();
-        let (image, rs) = layer::render_layer(p, plan, cancel)?;
+        let (image, rs) = layer::render_layer(p, plan, target, cancel)?;
         passes.push(PassTiming::since(plan.name.clone(), t));
         stats.triangles_in += rs.triangles_in;
         stats.triangles_rasterized += rs.triangles_rasterized;
@@ -73,7 +76,9 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         let c = Operator::Over.pixel(bottom, p.background);
         rest.iter().fold(c, |below, l| Operator::Over.pixel(l.color.pixels[k], below))
     };
-    let image = if outputs.layers {
+    let image = if fused {
+        layers.pop().expect("one layer").color
+    } else if outputs.layers {
         let n = (p.width * p.height) as usize;
         let pixels = (0..n)
             .into_par_iter()
