@@ -29,6 +29,7 @@ pub mod passes;
 pub mod raster;
 pub mod scene;
 pub mod shade;
+pub mod texture;
 
 pub use assets::Assets;
 pub use cancel::Cancel;

@@ -124,7 +124,12 @@ fn the_default_scene_renders_from_embedded_assets_alone() {
     let assets = tessel_server::cli::default_assets();
     let scene = tessel_core::scene::parse(json).unwrap();
     assert!(tessel_core::scene::missing_assets(&scene, &assets).is_empty());
-    let frame = tessel_core::render_scene(json, &assets, &tessel_core::Limits::default(), &tessel_core::Cancel::new())
-        .unwrap();
+    let frame = tessel_core::render_scene(
+        json,
+        &assets,
+        &tessel_core::Limits::default(),
+        &tessel_core::Cancel::new(),
+    )
+    .unwrap();
     assert!(frame.stats.triangles_in > 10_000, "the duck is in");
 }

@@ -4,3 +4,4 @@
 //! resolved against the [`crate::Assets`] of the request and nothing else.
 
 pub mod gltf;
+pub mod image;

@@ -97,7 +97,8 @@ pub fn render_layer(
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
             ctx.shade_tile(vis, scratch, samples);
             let depth = if target.depth { Some(&mut **band_d) } else { None };
-        let dst = Dest { color: band_c, depth, stride: w, x0: (vis.rect.x0 / s) as usize, over: target.over };
+            let dst =
+                Dest { color: band_c, depth, stride: w, x0: (vis.rect.x0 / s) as usize, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
         })?;
     let color = RgbaImage { width: p.width, height: p.height, pixels: color };

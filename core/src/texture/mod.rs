@@ -1,0 +1,114 @@
+//! Textures: mip chains, coordinate wrapping and filtered sampling of decoded or generated maps.
+//!
+//! **Takes** a [`Texture`]: level 0 at full size plus, optionally, its mip chain, every texel a
+//! linear-light RGBA float with *straight* (not premultiplied) alpha, rows from v = 0. Maps come
+//! from [`crate::decode::image`] (uploads) or [`procedural`] (generators under the scene's `maps`).
+//! **Gives** one filtered RGBA value per lookup ([`Texture::sample`]), still linear and straight;
+//! the shader multiplies by alpha when it composites.
+//!
+//! Coordinates follow OpenGL: `uv` is in texture space, one repeat per unit; texel `(i, j)` has its
+//! centre at `((i + ½)/w, (j + ½)/h)`; row 0 is at `v = 0`. The filters are GL's
+//! (`nearest` = NEAREST on level 0, `bilinear` = LINEAR on level 0, `trilinear` =
+//! LINEAR_MIPMAP_LINEAR) plus an elliptical anisotropic filter built from trilinear probes, so the
+//! peers' scenes (S1 in `shared/peers/SCENES.md`) can be compared texel for texel.
+//!
+//! Why floats: colour maps are sRGB-decoded once at load, so every filter averages linear light
+//! (a 50 % black/white checker minifies to linear 0.5, i.e. sRGB 188, not 128) and EXR data needs no
+//! second path. The cost is 16 bytes per texel, which is what [`crate::Limits::max_map_bytes`] is
+//! checked against when a map is decoded.
+//!
+//! * [`wrap`](mod@wrap) — integer texel addressing for `repeat`, `clamp` and `mirror`.
+//! * [`mip`] — the box-filtered mip chain and validation of uploaded chains.
+//! * [`sample`] — the [`Sampler`] and the four filters.
+//! * [`procedural`] — checker, gradient and noise generators.
+
+pub mod mip;
+pub mod procedural;
+pub mod sample;
+pub mod wrap;
+
+pub use sample::Sampler;
+pub use wrap::wrap;
+
+/// How a map is used, which decides how 8- and 16-bit PNG/JPEG values are decoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Usage {
+    /// Colour: RGB is sRGB-encoded and is decoded to linear light (alpha stays linear).
+    #[default]
+    Color,
+    /// Data (heights, normals, bump vectors): every channel is a linear number, `v / 255` or
+    /// `v / 65535`.
+    Data,
+}
+
+/// One level of a mip chain: `width × height` texels, row-major, row 0 at `v = 0`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Level {
+    /// Width in texels (at least 1).
+    pub width: u32,
+    /// Height in texels (at least 1).
+    pub height: u32,
+    /// `width * height` texels: linear RGBA, straight alpha, row-major from row 0.
+    pub texels: Vec<[f32; 4]>,
+}
+
+impl Level {
+    /// A level of one colour.
+    pub fn filled(width: u32, height: u32, texel: [f32; 4]) -> Self {
+        Level { width, height, texels: vec![texel; width as usize * height as usize] }
+    }
+
+    /// The texel at column `x`, row `y`, or transparent black outside the level (never panics).
+    #[inline]
+    pub fn texel(&self, x: u32, y: u32) -> [f32; 4] {
+        if x >= self.width || y >= self.height {
+            return [0.0; 4];
+        }
+        self.texels.get(y as usize * self.width as usize + x as usize).copied().unwrap_or([0.0; 4])
+    }
+
+    /// Whether `texels` holds exactly `width * height` texels and neither side is 0.
+    pub fn is_consistent(&self) -> bool {
+        self.width > 0
+            && self.height > 0
+            && self.texels.len() as u64 == u64::from(self.width) * u64::from(self.height)
+    }
+}
+
+/// A sampled map: level 0 at full size and, once [`Texture::build_mips`] ran (or the chain was
+/// given to [`Texture::from_levels`]), its mip levels, each half the size of the one before.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Texture {
+    /// Width of level 0 in texels.
+    pub width: u32,
+    /// Height of level 0 in texels.
+    pub height: u32,
+    /// Level 0 first, then each mip level (floor-halved sides, at least 1) down to at most 1×1.
+    pub levels: Vec<Level>,
+}
+
+impl Texture {
+    /// A texture of one level (no mips yet), taking its size from the level.
+    pub fn from_level(level: Level) -> Self {
+        Texture { width: level.width, height: level.height, levels: vec![level] }
+    }
+
+    /// A one-level texture of `width × height` texels (row-major, row 0 at `v = 0`).
+    ///
+    /// Returns `None` if `texels` does not hold exactly `width * height` texels or a side is 0
+    /// (the fallible pair of [`Texture::from_level`]).
+    pub fn from_texels(width: u32, height: u32, texels: Vec<[f32; 4]>) -> Option<Self> {
+        let level = Level { width, height, texels };
+        level.is_consistent().then(|| Texture::from_level(level))
+    }
+
+    /// Level 0 (full size), or `None` for a texture without levels.
+    pub fn base(&self) -> Option<&Level> {
+        self.levels.first()
+    }
+
+    /// Whether the texture has a mip chain beyond level 0.
+    pub fn has_mips(&self) -> bool {
+        self.levels.len() > 1
+    }
+}

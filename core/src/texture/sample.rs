@@ -1,0 +1,523 @@
+//! Filtered lookups: a [`Sampler`] (filter, wrap, anisotropy) applied at one texture coordinate.
+//!
+//! Takes `uv` in texture space (one repeat per unit, texel centres at `(i + ½)/w`, row 0 at
+//! `v = 0`) and the screen-space derivatives `∂uv/∂x`, `∂uv/∂y` of one pixel; gives linear RGBA
+//! with straight alpha. All arithmetic is `f32`. The filters, as in the peers' scene S1:
+//!
+//! * `nearest` — GL NEAREST on level 0 (MIN = MAG = NEAREST): texel `⌊u·w⌋, ⌊v·h⌋`, wrapped.
+//! * `bilinear` — GL LINEAR on level 0 only: the four texels around `u·w − ½, v·h − ½`.
+//! * `trilinear` — GL LINEAR_MIPMAP_LINEAR with MAG = LINEAR: `λ = log2 ρ`,
+//!   `ρ = max(|∂(uv·size)/∂x|, |∂(uv·size)/∂y|)` (lengths in level-0 texels, GL's eq. 8.7);
+//!   `λ ≤ 0` is magnification (bilinear on level 0), otherwise `λ` is clamped to the last level
+//!   and bilinear lookups in levels `⌊λ⌋` and `⌊λ⌋ + 1` are blended by `fract λ`.
+//! * `anisotropic` — the pixel's footprint is the ellipse that the Jacobian `J = ∂(s,t)/∂(x,y)`
+//!   (in level-0 texels) makes of the unit disc: its semi-axes are the singular values
+//!   `σ_max ≥ σ_min` of `J` and its major axis is the first left singular vector. It takes
+//!   `N = min(⌈σ_max/σ_min⌉, anisotropy)` trilinear probes at `λ = log2(σ_max/N)`, at the centres
+//!   of `N` equal segments of the major axis (offsets `((k + ½)/N − ½)·σ_max`, the footprint's
+//!   extent being one pixel), and averages them with equal (box) weights. Box weights because the
+//!   reference is the box-filtered pixel (S1 scores against `∬ c dA / area`) and each probe
+//!   already integrates its own `σ_max/N` segment, so the probes tile the footprint rather than
+//!   overlap. `N = 1` (an isotropic footprint, or `anisotropy` 1) is exactly `trilinear`.
+//!   The ellipse, rather than GL's reference "longer of the two columns of `J`", keeps the axis
+//!   and the ratio right for rotated and sheared footprints.
+//!
+//! **Robustness:** a NaN coordinate samples at 0 (∞ too, except under `clamp`, where it is the
+//! edge); a NaN derivative counts as 0 (so a footprint of only NaN is magnification, level 0) and
+//! an infinite one selects the last level; `λ` is always clamped to `[0, levels − 1]`; every texel
+//! index is wrapped into its level and fetched with a checked read, so nothing indexes out of
+//! bounds and no lookup turns finite texels into NaN.
+
+use glam::Vec2;
+
+use super::wrap::{reduce, wrap};
+use super::{Level, Texture};
+use crate::scene::{Filter, TextureRef, Wrap};
+
+/// How a texture is read: the filter, what lies outside `0..1`, and the most probes along the
+/// major axis of an anisotropic footprint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sampler {
+    /// Which filter ([`Filter`]).
+    pub filter: Filter,
+    /// What lies outside `uv` 0 to 1 ([`Wrap`]).
+    pub wrap: Wrap,
+    /// Most trilinear probes per lookup for [`Filter::Anisotropic`]; clamped to
+    /// `1..=`[`Sampler::MAX_ANISOTROPY`] when used.
+    pub anisotropy: u32,
+}
+
+impl Default for Sampler {
+    fn default() -> Self {
+        Sampler { filter: Filter::default(), wrap: Wrap::default(), anisotropy: Self::MAX_ANISOTROPY }
+    }
+}
+
+impl From<&TextureRef> for Sampler {
+    fn from(t: &TextureRef) -> Self {
+        Sampler { filter: t.filter, wrap: t.wrap, anisotropy: t.anisotropy }
+    }
+}
+
+impl Sampler {
+    /// The most probes an anisotropic lookup takes (GL's usual `MAX_TEXTURE_MAX_ANISOTROPY`).
+    pub const MAX_ANISOTROPY: u32 = 16;
+
+    /// A sampler with `filter` and `wrap` and the full anisotropy of 16.
+    pub fn new(filter: Filter, wrap: Wrap) -> Self {
+        Sampler { filter, wrap, ..Sampler::default() }
+    }
+
+    /// Whether this sampler reads mip levels (so the texture needs [`Texture::build_mips`]).
+    pub fn needs_mips(&self) -> bool {
+        matches!(self.filter, Filter::Trilinear | Filter::Anisotropic)
+    }
+}
+
+#[inline]
+fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
+    // a + t·(b − a): exact at t = 0 and for equal inputs (a flat region stays exactly flat).
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2]), a[3] + t * (b[3] - a[3])]
+}
+
+#[inline]
+fn fetch(level: &Level, x: i64, y: i64, mode: Wrap) -> [f32; 4] {
+    level.texel(wrap(x, level.width, mode), wrap(y, level.height, mode))
+}
+
+/// GL NEAREST in one level.
+#[inline]
+pub fn nearest(level: &Level, u: f32, v: f32, mode: Wrap) -> [f32; 4] {
+    let x = (reduce(u, mode) * level.width as f32).floor() as i64;
+    let y = (reduce(v, mode) * level.height as f32).floor() as i64;
+    fetch(level, x, y, mode)
+}
+
+/// GL LINEAR in one level.
+#[inline]
+pub fn bilinear(level: &Level, u: f32, v: f32, mode: Wrap) -> [f32; 4] {
+    let x = reduce(u, mode) * level.width as f32 - 0.5;
+    let y = reduce(v, mode) * level.height as f32 - 0.5;
+    let (fx, fy) = (x.floor(), y.floor());
+    let (ax, ay) = (x - fx, y - fy);
+    let (x0, y0) = (fx as i64, fy as i64);
+    let top = lerp4(fetch(level, x0, y0, mode), fetch(level, x0 + 1, y0, mode), ax);
+    let bottom = lerp4(fetch(level, x0, y0 + 1, mode), fetch(level, x0 + 1, y0 + 1, mode), ax);
+    lerp4(top, bottom, ay)
+}
+
+impl Texture {
+    /// GL's scale factor `ρ`: the longer of the two pixel derivatives, in level-0 texels. NaN
+    /// components are ignored (0 if both are NaN); may be infinite.
+    pub fn rho(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
+        let Some(base) = self.levels.first() else { return 0.0 };
+        let size = Vec2::new(base.width as f32, base.height as f32);
+        let (x, y) = ((duv_dx * size).length(), (duv_dy * size).length());
+        // f32::max returns the other operand for NaN; NaN.max(0) is 0.
+        x.max(y).max(0.0)
+    }
+
+    /// The level of detail `λ = log2 ρ` clamped to `[0, levels − 1]` (0 when magnified, or for NaN
+    /// derivatives; the last level for infinite ones).
+    pub fn lambda(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
+        self.clamp_lambda(self.rho(duv_dx, duv_dy).log2())
+    }
+
+    #[inline]
+    fn clamp_lambda(&self, lambda: f32) -> f32 {
+        let last = self.levels.len().saturating_sub(1) as f32;
+        // NaN fails the comparison and counts as magnification.
+        if lambda > 0.0 { lambda.min(last) } else { 0.0 }
+    }
+
+    /// GL LINEAR_MIPMAP_LINEAR at level of detail `lambda` (clamped here): bilinear in levels
+    /// `⌊λ⌋` and `⌊λ⌋ + 1`, blended by the fraction. Transparent black for a texture without levels.
+    pub fn trilinear(&self, uv: Vec2, lambda: f32, mode: Wrap) -> [f32; 4] {
+        let l = self.clamp_lambda(lambda);
+        let k = l as usize;
+        let t = l - k as f32;
+        let Some(a) = self.levels.get(k) else { return [0.0; 4] };
+        let near = bilinear(a, uv.x, uv.y, mode);
+        match self.levels.get(k + 1) {
+            Some(b) if t > 0.0 => lerp4(near, bilinear(b, uv.x, uv.y, mode), t),
+            _ => near,
+        }
+    }
+
+    /// The anisotropic filter of the module documentation, at most `max_probes` (clamped to
+    /// `1..=16`) trilinear probes along the footprint's major axis.
+    pub fn anisotropic(&self, uv: Vec2, duv_dx: Vec2, duv_dy: Vec2, max_probes: u32, mode: Wrap) -> [f32; 4] {
+        let Some(base) = self.levels.first() else { return [0.0; 4] };
+        let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
+        let (w, h) = (base.width as f32, base.height as f32);
+        // J = [[a, b], [c, d]]: rows s and t (texels), columns x and y (pixels).
+        let (a, b, c, d) = (duv_dx.x * w, duv_dy.x * w, duv_dx.y * h, duv_dy.y * h);
+        // J·Jᵀ, whose eigenvalues are σ².
+        let (m00, m01, m11) = (a * a + b * b, a * c + b * d, c * c + d * d);
+        if !(m00.is_finite() && m01.is_finite() && m11.is_finite()) || max_probes == 1 {
+            return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode);
+        }
+        let half_trace = 0.5 * (m00 + m11);
+        let disc = (0.25 * (m00 - m11) * (m00 - m11) + m01 * m01).sqrt();
+        let big = half_trace + disc;
+        let s_max = big.sqrt();
+        if s_max.is_nan() || s_max <= 0.0 {
+            // No footprint at all: magnification.
+            return self.trilinear(uv, 0.0, mode);
+        }
+        // σ_min = |det J| / σ_max, which does not cancel as `half_trace − disc` would.
+        let s_min = (a * d - b * c).abs() / s_max;
+        let ratio = s_max / s_min;
+        // A ratio at most 0.001 above an integer takes that many probes, so that rounding never
+        // doubles the work of an isotropic lookup.
+        let n = if ratio.is_finite() {
+            (ratio - 1e-3).ceil().clamp(1.0, max_probes as f32) as u32
+        } else {
+            max_probes
+        };
+        if n <= 1 {
+            return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode);
+        }
+        // The major axis: an eigenvector of J·Jᵀ for σ_max², from whichever row of
+        // (J·Jᵀ − σ²I) is better conditioned.
+        let (e1, e2) = (Vec2::new(m01, big - m00), Vec2::new(big - m11, m01));
+        let e = if e1.length_squared() >= e2.length_squared() { e1 } else { e2 };
+        let e = e.try_normalize().unwrap_or(if m00 >= m11 { Vec2::X } else { Vec2::Y });
+        // The whole axis (one pixel across) in uv units.
+        let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
+        let lambda = (s_max / n as f32).log2();
+        // Offsets are added to coordinates reduced by whole periods, so they keep their precision.
+        let centre = match mode {
+            Wrap::Clamp => uv,
+            _ => Vec2::new(reduce(uv.x, mode), reduce(uv.y, mode)),
+        };
+        let mut acc = [0.0f32; 4];
+        for k in 0..n {
+            let o = (k as f32 + 0.5) / n as f32 - 0.5;
+            let p = self.trilinear(centre + o * axis, lambda, mode);
+            for ch in 0..4 {
+                acc[ch] += p[ch];
+            }
+        }
+        acc.map(|s| s / n as f32)
+    }
+
+    /// One filtered lookup at `uv` for a pixel whose footprint has derivatives `duv_dx`, `duv_dy`
+    /// (the module documentation gives each filter). Transparent black for a texture without
+    /// levels; `trilinear` and `anisotropic` on a texture without mips read level 0 only.
+    pub fn sample(&self, s: &Sampler, uv: Vec2, duv_dx: Vec2, duv_dy: Vec2) -> [f32; 4] {
+        let Some(base) = self.levels.first() else { return [0.0; 4] };
+        match s.filter {
+            Filter::Nearest => nearest(base, uv.x, uv.y, s.wrap),
+            Filter::Bilinear => bilinear(base, uv.x, uv.y, s.wrap),
+            Filter::Trilinear => self.trilinear(uv, self.lambda(duv_dx, duv_dy), s.wrap),
+            Filter::Anisotropic => self.anisotropic(uv, duv_dx, duv_dy, s.anisotropy, s.wrap),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ZERO: Vec2 = Vec2::ZERO;
+
+    /// A grey texture: texel (x, y) has value `v[y][x]` in RGB, alpha 1.
+    fn grey(width: u32, rows: &[&[f32]]) -> Texture {
+        let texels = rows.iter().flat_map(|r| r.iter().map(|&g| [g, g, g, 1.0])).collect();
+        Texture::from_texels(width, rows.len() as u32, texels).unwrap()
+    }
+
+    fn s(filter: Filter, wrap: Wrap) -> Sampler {
+        Sampler::new(filter, wrap)
+    }
+
+    fn at(t: &Texture, filter: Filter, wrap: Wrap, u: f32, v: f32) -> f32 {
+        t.sample(&s(filter, wrap), Vec2::new(u, v), ZERO, ZERO)[0]
+    }
+
+    fn near(a: f32, b: f32) -> bool {
+        (a - b).abs() <= 1e-6
+    }
+
+    #[test]
+    fn nearest_picks_the_texel_under_the_coordinate() {
+        // 2×2:  row 0 (v = 0):  0.1 0.2 ;  row 1:  0.3 0.4
+        let t = grey(2, &[&[0.1, 0.2], &[0.3, 0.4]]);
+        let n = |w, u, v| at(&t, Filter::Nearest, w, u, v);
+        // Texel centres.
+        assert_eq!(n(Wrap::Repeat, 0.25, 0.25), 0.1);
+        assert_eq!(n(Wrap::Repeat, 0.75, 0.25), 0.2);
+        assert_eq!(n(Wrap::Repeat, 0.25, 0.75), 0.3);
+        assert_eq!(n(Wrap::Repeat, 0.75, 0.75), 0.4);
+        // Texel edges: [0, ½) is texel 0, ½ itself texel 1.
+        assert_eq!(n(Wrap::Repeat, 0.4999, 0.0), 0.1);
+        assert_eq!(n(Wrap::Repeat, 0.5, 0.0), 0.2);
+        // Repeat: u = 1.25 is texel 0 again, u = −0.25 texel 1.
+        assert_eq!(n(Wrap::Repeat, 1.25, 0.25), 0.1);
+        assert_eq!(n(Wrap::Repeat, -0.25, 0.25), 0.2);
+        assert_eq!(n(Wrap::Repeat, 50.75, -49.25), 0.4);
+        // Clamp past the edges.
+        assert_eq!(n(Wrap::Clamp, -0.3, 0.25), 0.1);
+        assert_eq!(n(Wrap::Clamp, 1.7, 5.0), 0.4);
+        // Mirror: −0.25 → index −1 → 0; −0.75 → index −2 → 1; 1.25 → index 2 → 1.
+        assert_eq!(n(Wrap::Mirror, -0.25, 0.25), 0.1);
+        assert_eq!(n(Wrap::Mirror, -0.75, 0.25), 0.2);
+        assert_eq!(n(Wrap::Mirror, 1.25, 0.25), 0.2);
+        assert_eq!(n(Wrap::Mirror, 1.75, 0.25), 0.1);
+    }
+
+    #[test]
+    fn nearest_ignores_mips() {
+        let mut t = grey(2, &[&[0.0, 1.0], &[1.0, 0.0]]);
+        t.build_mips();
+        let big = Vec2::splat(10.0);
+        assert_eq!(t.sample(&s(Filter::Nearest, Wrap::Repeat), Vec2::new(0.25, 0.25), big, big)[0], 0.0);
+        assert_eq!(t.sample(&s(Filter::Bilinear, Wrap::Repeat), Vec2::new(0.25, 0.25), big, big)[0], 0.0);
+    }
+
+    #[test]
+    fn bilinear_on_3x1_centres_halfway_points_and_edges() {
+        let t = grey(3, &[&[0.0, 0.3, 0.9]]);
+        let b = |w, u| at(&t, Filter::Bilinear, w, u, 0.5);
+        for w in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
+            // Texel centres are exact.
+            assert!(near(b(w, 0.5 / 3.0), 0.0));
+            assert!(near(b(w, 1.5 / 3.0), 0.3));
+            assert!(near(b(w, 2.5 / 3.0), 0.9));
+            // Exactly halfway between texels 0 and 1 (u = 1/3) and 1 and 2 (u = 2/3).
+            assert!(near(b(w, 1.0 / 3.0), 0.15), "{w:?}");
+            assert!(near(b(w, 2.0 / 3.0), 0.6), "{w:?}");
+        }
+        // u = 0 lies halfway between texel 0 and the one to its left.
+        assert!(near(b(Wrap::Repeat, 0.0), 0.45)); // texel 2
+        assert!(near(b(Wrap::Clamp, 0.0), 0.0)); // texel 0 again
+        assert!(near(b(Wrap::Mirror, 0.0), 0.0)); // index −1 mirrors to 0
+        assert!(near(b(Wrap::Repeat, 1.0), 0.45));
+        assert!(near(b(Wrap::Clamp, 1.0), 0.9));
+        assert!(near(b(Wrap::Mirror, 1.0), 0.9));
+        // Mirror at a negative coordinate: u = −1/3 is x = −1.5, between indices −2 (→ 1) and −1 (→ 0).
+        assert!(near(b(Wrap::Mirror, -1.0 / 3.0), 0.15));
+        // Repeat: the same place one tile left; clamp far past the edges.
+        assert!(near(b(Wrap::Repeat, -1.0 / 3.0), 0.6));
+        assert!(near(b(Wrap::Clamp, -5.0), 0.0));
+        assert!(near(b(Wrap::Clamp, 7.0), 0.9));
+        // A 1-texel-high map reads row 0 for any v.
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Repeat, 0.5, 0.0), 0.3));
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Mirror, 0.5, -3.3), 0.3));
+    }
+
+    #[test]
+    fn bilinear_on_2x2_and_4x4() {
+        let t = grey(2, &[&[0.1, 0.2], &[0.3, 0.4]]);
+        // The centre of the map is halfway between all four texels.
+        for w in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
+            assert!(near(at(&t, Filter::Bilinear, w, 0.5, 0.5), 0.25));
+            assert!(near(at(&t, Filter::Bilinear, w, 0.5, 0.25), 0.15));
+        }
+        // The corner: repeat wraps to all four; clamp and mirror see texel (0, 0) four times.
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Repeat, 0.0, 0.0), 0.25));
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Clamp, 0.0, 0.0), 0.1));
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Mirror, 0.0, 0.0), 0.1));
+
+        let rows: Vec<Vec<f32>> =
+            (0..4).map(|y| (0..4).map(|x| (x + 4 * y) as f32 / 16.0).collect()).collect();
+        let refs: Vec<&[f32]> = rows.iter().map(|r| r.as_slice()).collect();
+        let t = grey(4, &refs);
+        // u = 0.25 is halfway between columns 0 and 1; v = 0.625 is the centre of row 2.
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Repeat, 0.25, 0.625), (8.5) / 16.0));
+        // u·4 − ½ = 1.25: columns 1 and 2 weighted ¾ and ¼; v = 0.125 is the centre of row 0.
+        assert!(near(at(&t, Filter::Bilinear, Wrap::Clamp, 0.4375, 0.125), 1.25 / 16.0));
+    }
+
+    #[test]
+    fn trilinear_blends_levels() {
+        let mut t = grey(2, &[&[0.0, 0.2], &[0.4, 1.0]]);
+        t.build_mips();
+        let mean = 0.4;
+        let sam = s(Filter::Trilinear, Wrap::Repeat);
+        let uv = Vec2::new(0.25, 0.25);
+        let tri = |k: f32| t.sample(&sam, uv, Vec2::new(k / 2.0, 0.0), Vec2::new(0.0, k / 2.0))[0];
+        // Magnified (ρ < 1): bilinear level 0, here texel (0, 0) exactly.
+        assert_eq!(tri(0.5), 0.0);
+        assert_eq!(tri(1.0), 0.0);
+        // λ = ½ (ρ = √2): halfway between texel (0, 0) and the 1×1 level.
+        assert!((tri(2f32.sqrt()) - 0.5 * mean).abs() < 1e-5, "{}", tri(2f32.sqrt()));
+        // λ ≥ 1 is the last level, the mean; λ past the chain stays there.
+        assert!(near(tri(2.0), mean));
+        assert!(near(tri(1e6), mean));
+        // The explicit λ entry point agrees.
+        assert!((t.trilinear(uv, 0.5, Wrap::Repeat)[0] - 0.2).abs() < 1e-6);
+        assert!(near(t.lambda(Vec2::new(1.0, 0.0), ZERO), 1.0));
+
+        // 4×4, λ = 1.5: halfway between level 1 (2×2) and level 2 (1×1).
+        let rows: Vec<Vec<f32>> = (0..4).map(|y| (0..4).map(|x| ((x + y) % 2) as f32).collect()).collect();
+        let refs: Vec<&[f32]> = rows.iter().map(|r| r.as_slice()).collect();
+        let mut t = grey(4, &refs);
+        t.levels[0].texels[0] = [5.0, 5.0, 5.0, 1.0];
+        t.build_mips();
+        // Level 1 texel (0, 0) = (5 + 1 + 1 + 0)/4 = 1.75; level 2 = (8 + 5)/16 = 0.8125.
+        let l1 = t.levels[1].texel(0, 0)[0];
+        assert!(near(l1, 1.75));
+        assert!(near(t.levels[2].texels[0][0], 0.8125));
+        let got = t.trilinear(Vec2::new(0.25, 0.25), 1.5, Wrap::Clamp)[0];
+        assert!(near(got, 0.5 * 1.75 + 0.5 * 0.8125), "{got}");
+        // Without mips, trilinear is bilinear on level 0.
+        let flat = grey(2, &[&[0.0, 0.2], &[0.4, 1.0]]);
+        assert_eq!(flat.sample(&sam, uv, Vec2::splat(9.0), Vec2::splat(9.0))[0], 0.0);
+    }
+
+    #[test]
+    fn non_finite_input_never_gives_nan_or_panics() {
+        let mut t = grey(3, &[&[0.0, 0.3, 0.9]]);
+        t.build_mips();
+        let mean = t.levels.last().unwrap().texels[0][0];
+        let odd = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, -1e30, 0.3, f32::MIN_POSITIVE, 0.0];
+        for filter in [Filter::Nearest, Filter::Bilinear, Filter::Trilinear, Filter::Anisotropic] {
+            for wrap in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
+                let sam = Sampler { filter, wrap, anisotropy: 99 };
+                for &a in &odd {
+                    for &b in &odd {
+                        for &d in &odd {
+                            let p = t.sample(&sam, Vec2::new(a, b), Vec2::new(d, a), Vec2::new(b, d));
+                            assert!(
+                                p.iter().all(|c| c.is_finite()),
+                                "{filter:?} {wrap:?} {a} {b} {d}: {p:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        let sam = s(Filter::Trilinear, Wrap::Repeat);
+        let uv = Vec2::new(0.5, 0.5);
+        // NaN derivatives: level 0; infinite: the last level.
+        assert_eq!(t.sample(&sam, uv, Vec2::NAN, Vec2::NAN)[0], 0.3);
+        assert_eq!(t.sample(&sam, uv, Vec2::new(f32::INFINITY, 0.0), ZERO)[0], mean);
+        assert_eq!(t.lambda(Vec2::NAN, Vec2::new(2.0 / 3.0, 0.0)), 1.0);
+        // A texture without levels, or with a level missing its texels, reads transparent black.
+        let empty = Texture { width: 0, height: 0, levels: vec![] };
+        assert_eq!(empty.sample(&sam, uv, ZERO, ZERO), [0.0; 4]);
+        let broken =
+            Texture { width: 4, height: 4, levels: vec![Level { width: 4, height: 4, texels: vec![] }] };
+        assert_eq!(broken.sample(&s(Filter::Bilinear, Wrap::Clamp), uv, ZERO, ZERO), [0.0; 4]);
+    }
+
+    /// A checker of `n` × `n` texels with checks of `c` texels, and its mip chain.
+    fn checker(n: u32, c: u32) -> Texture {
+        let texels = (0..n * n)
+            .map(|k| {
+                let g = ((k % n / c + k / n / c) % 2) as f32;
+                [g, g, g, 1.0]
+            })
+            .collect();
+        let mut t = Texture::from_texels(n, n, texels).unwrap();
+        t.build_mips();
+        t
+    }
+
+    #[test]
+    fn anisotropic_equals_trilinear_for_isotropic_footprints() {
+        let t = checker(64, 4);
+        let aniso = Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, anisotropy: 16 };
+        let tri = s(Filter::Trilinear, Wrap::Repeat);
+        for k in 0..50 {
+            let uv = Vec2::new(k as f32 * 0.0731, k as f32 * 0.0417 - 1.0);
+            for scale in [0.3f32, 1.0, 2.7, 6.0, 40.0] {
+                let r = scale / 64.0;
+                // Axis-aligned: bit for bit the same lookup.
+                let (dx, dy) = (Vec2::new(r, 0.0), Vec2::new(0.0, r));
+                assert_eq!(t.sample(&aniso, uv, dx, dy), t.sample(&tri, uv, dx, dy));
+                // Rotated by 30°: still one probe, still trilinear.
+                let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+                let (dx, dy) = (Vec2::new(c * r, sn * r), Vec2::new(-sn * r, c * r));
+                assert_eq!(t.sample(&aniso, uv, dx, dy), t.sample(&tri, uv, dx, dy));
+            }
+        }
+        // anisotropy 1 is trilinear whatever the footprint.
+        let one = Sampler { anisotropy: 1, ..aniso };
+        let (dx, dy) = (Vec2::new(16.0 / 64.0, 0.0), Vec2::new(0.0, 1.0 / 64.0));
+        let uv = Vec2::new(0.3, 0.6);
+        assert_eq!(t.sample(&one, uv, dx, dy), t.sample(&tri, uv, dx, dy));
+    }
+
+    /// RMSE of `filter` against the box-filtered truth over a grid of lookups, for a pixel whose
+    /// footprint is the parallelogram `uv + x·dx + y·dy`, x and y in [−½, ½].
+    fn rmse_against_box(t: &Texture, sampler: &Sampler, dx: Vec2, dy: Vec2) -> f64 {
+        let base = &t.levels[0];
+        let (sx, sy) = (128, 16);
+        let mut sum = 0.0f64;
+        let mut count = 0;
+        for i in 0..23 {
+            for j in 0..23 {
+                let uv = Vec2::new(i as f32 / 23.0 + 0.013, j as f32 / 23.0 + 0.007);
+                let mut truth = 0.0f64;
+                for a in 0..sx {
+                    for b in 0..sy {
+                        let p = uv
+                            + ((a as f32 + 0.5) / sx as f32 - 0.5) * dx
+                            + ((b as f32 + 0.5) / sy as f32 - 0.5) * dy;
+                        truth += f64::from(nearest(base, p.x, p.y, sampler.wrap)[0]);
+                    }
+                }
+                truth /= f64::from(sx * sy);
+                let got = f64::from(t.sample(sampler, uv, dx, dy)[0]);
+                sum += (got - truth) * (got - truth);
+                count += 1;
+            }
+        }
+        (sum / count as f64).sqrt()
+    }
+
+    #[test]
+    fn anisotropic_beats_trilinear_on_a_16_to_1_footprint() {
+        // 128² checker of 16-texel checks: the nearest reconstruction is the ideal checker.
+        let t = checker(128, 16);
+        let aniso = Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, anisotropy: 16 };
+        let tri = s(Filter::Trilinear, Wrap::Repeat);
+        // 16 texels along u, 1 along v; then the same footprint rotated by 35°.
+        let (c, sn) = (35f32.to_radians().cos(), 35f32.to_radians().sin());
+        for (dx, dy) in [
+            (Vec2::new(16.0 / 128.0, 0.0), Vec2::new(0.0, 1.0 / 128.0)),
+            (Vec2::new(c, sn) * (16.0 / 128.0), Vec2::new(-sn, c) * (1.0 / 128.0)),
+        ] {
+            let e_tri = rmse_against_box(&t, &tri, dx, dy);
+            let e_aniso = rmse_against_box(&t, &aniso, dx, dy);
+            // Measured: trilinear 0.157 / 0.186, anisotropic 0.0028 / 0.0027 (axis-aligned / 35°).
+            assert!(e_aniso < 0.1 * e_tri, "anisotropic {e_aniso:.4} vs trilinear {e_tri:.4}");
+            assert!(e_aniso < 0.01, "anisotropic {e_aniso:.4}");
+            // Fewer probes sit in between: the cap works and costs accuracy.
+            let four = Sampler { anisotropy: 4, ..aniso };
+            let e_four = rmse_against_box(&t, &four, dx, dy);
+            assert!(e_aniso < e_four && e_four < e_tri, "{e_aniso:.4} < {e_four:.4} < {e_tri:.4}");
+        }
+        // The probes' weights sum to 1: a flat map stays exactly flat under any footprint.
+        let flat = Texture::from_texels(8, 8, vec![[0.3, 0.6, 0.9, 1.0]; 64]).map(|mut t| {
+            t.build_mips();
+            t
+        });
+        let flat = flat.unwrap();
+        for (dx, dy) in [
+            (Vec2::new(16.0 / 8.0, 0.0), Vec2::new(0.0, 1.0 / 8.0)),
+            (Vec2::new(0.7, 0.2), Vec2::new(0.01, 0.03)),
+        ] {
+            let p = flat.sample(&aniso, Vec2::new(0.37, 0.81), dx, dy);
+            assert!(p.iter().zip([0.3, 0.6, 0.9, 1.0]).all(|(a, b)| (a - b).abs() < 1e-6), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn sampler_from_scene_and_mip_needs() {
+        let r = TextureRef {
+            map: "m".into(),
+            filter: Filter::Anisotropic,
+            anisotropy: 8,
+            wrap: Wrap::Mirror,
+            data: false,
+        };
+        let sam = Sampler::from(&r);
+        assert_eq!(sam, Sampler { filter: Filter::Anisotropic, wrap: Wrap::Mirror, anisotropy: 8 });
+        assert!(sam.needs_mips());
+        assert!(!Sampler::new(Filter::Bilinear, Wrap::Clamp).needs_mips());
+    }
+}
