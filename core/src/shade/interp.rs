@@ -38,23 +38,32 @@ const SMALL_NDC: f32 = 1.0 / 16.0;
 /// on screen uses screen-space barycentrics `b_i` (edge functions relative to its first vertex,
 /// in f32, well conditioned because it is small) and the divide `a_i = (b_i/w_i) / Σ(b_j/w_j)`;
 /// any other triangle (large, or crossing the near plane) uses the adjugate rows in f64.
-#[derive(Debug, Clone, Copy)]
+///
+/// The small kind is 48 bytes, stored inline; the general one is boxed, so that a tile's worth
+/// of setups stays small in cache.
+#[derive(Debug, Clone)]
 pub struct TriSetup {
     kind: Kind,
-    /// Clip-space w of the three vertices.
-    w: [f64; 3],
-    /// Clip-space vertices (for the rare affine-over-clipped-piece case).
-    clip: [Vec4; 3],
     /// `det M > 0`: counter-clockwise in NDC, a front face.
     pub front: bool,
 }
 
-#[derive(Debug, Clone, Copy)]
+/// The general setup: adjugate rows, and the clip-space vertices for affine weights.
+#[derive(Debug, Clone)]
+struct General {
+    rows: [DVec3; 3],
+    /// Clip-space w of the three vertices.
+    w: [f64; 3],
+    /// Clip-space vertices (for the rare affine-over-clipped-piece case).
+    clip: [Vec4; 3],
+}
+
+#[derive(Debug, Clone)]
 enum Kind {
     /// Small and in front: NDC position of vertex 0, edges to vertices 1 and 2, 1/(2·area), 1/w.
     Small { p0: [f64; 2], e1: [f32; 2], e2: [f32; 2], inv_area: f32, q: [f32; 3] },
     /// The adjugate rows of `M`.
-    General { rows: [DVec3; 3] },
+    General(Box<General>),
 }
 
 impl TriSetup {
@@ -88,14 +97,14 @@ impl TriSetup {
                     inv_area: (wp * wp * wp * inv) as f32,
                     q: [(w[1] * w[2] * s) as f32, (w[0] * w[2] * s) as f32, (w[0] * w[1] * s) as f32],
                 };
-                return TriSetup { kind, w, clip: c, front: area_w > 0.0 };
+                return TriSetup { kind, front: area_w > 0.0 };
             }
         }
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
         let (c0, c1, c2) = (h(c[0]), h(c[1]), h(c[2]));
         let rows = [c1.cross(c2), c2.cross(c0), c0.cross(c1)];
         let det = c0.dot(rows[0]);
-        TriSetup { kind: Kind::General { rows }, w, clip: c, front: det > 0.0 }
+        TriSetup { kind: Kind::General(Box::new(General { rows, w, clip: c })), front: det > 0.0 }
     }
 
     /// Screen-space barycentrics of the small path.
@@ -117,7 +126,8 @@ impl TriSetup {
                 let r = 1.0 / (b[0] + b[1] + b[2]);
                 if r.is_finite() { [b[0] * r, b[1] * r, b[2] * r] } else { l }
             }
-            Kind::General { rows } => {
+            Kind::General(ref g) => {
+                let rows = g.rows;
                 let p = DVec3::new(x, y, 1.0);
                 let b = [rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)];
                 let s = b[0] + b[1] + b[2];
@@ -142,72 +152,69 @@ impl TriSetup {
     }
 
     fn affine(&self, x: f64, y: f64) -> [f32; 3] {
-        if let Kind::Small { p0, e1, e2, inv_area, .. } = self.kind {
-            return Self::screen(p0, e1, e2, inv_area, x, y);
-        }
+        let g = match &self.kind {
+            Kind::Small { p0, e1, e2, inv_area, .. } => return Self::screen(*p0, *e1, *e2, *inv_area, x, y),
+            Kind::General(g) => g,
+        };
         let beta = self.perspective(x, y);
-        if self.w.iter().all(|&w| w > 0.0) {
-            let s = [0, 1, 2].map(|i| beta[i] as f64 * self.w[i]);
+        if g.w.iter().all(|&w| w > 0.0) {
+            let s = [0, 1, 2].map(|i| beta[i] as f64 * g.w[i]);
             let t = s[0] + s[1] + s[2];
             if t > 0.0 {
                 return [(s[0] / t) as f32, (s[1] / t) as f32, (s[2] / t) as f32];
             }
             return beta;
         }
-        self.affine_clipped(x, y).map(|w| w.map(|v| v as f32)).unwrap_or(beta)
+        affine_clipped(g.clip, x, y).map(|w| w.map(|v| v as f32)).unwrap_or(beta)
     }
+}
 
-    /// Affine weights over the piece of the near-clipped triangle that contains (x, y).
-    fn affine_clipped(&self, x: f64, y: f64) -> Option<[f64; 3]> {
-        // Clip in barycentric space: corner k of the polygon is a β triple.
-        let d = |b: [f64; 3]| -> f64 {
-            let c = self.clip;
-            (0..3).map(|i| b[i] * (c[i].z as f64 + c[i].w as f64)).sum()
-        };
-        let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let mut poly: Vec<[f64; 3]> = Vec::with_capacity(4);
-        for i in 0..3 {
-            let (a, b) = (corners[i], corners[(i + 1) % 3]);
-            let (da, db) = (d(a), d(b));
-            if da >= 0.0 {
-                poly.push(a);
-            }
-            if (da >= 0.0) != (db >= 0.0) {
-                let s = da / (da - db);
-                poly.push([a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s, a[2] + (b[2] - a[2]) * s]);
-            }
+/// Affine weights over the piece of the near-clipped triangle that contains (x, y).
+fn affine_clipped(c: [Vec4; 3], x: f64, y: f64) -> Option<[f64; 3]> {
+    // Clip in barycentric space: corner k of the polygon is a β triple.
+    let d = |b: [f64; 3]| -> f64 { (0..3).map(|i| b[i] * (c[i].z as f64 + c[i].w as f64)).sum() };
+    let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let mut poly: Vec<[f64; 3]> = Vec::with_capacity(4);
+    for i in 0..3 {
+        let (a, b) = (corners[i], corners[(i + 1) % 3]);
+        let (da, db) = (d(a), d(b));
+        if da >= 0.0 {
+            poly.push(a);
         }
-        if poly.len() < 3 {
-            return None;
+        if (da >= 0.0) != (db >= 0.0) {
+            let s = da / (da - db);
+            poly.push([a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s, a[2] + (b[2] - a[2]) * s]);
         }
-        // Project the polygon's corners to NDC.
-        let ndc = |b: [f64; 3]| -> (f64, f64) {
-            let c = self.clip;
-            let v: [f64; 3] = [0, 1, 3].map(|k| (0..3).map(|i| b[i] * c[i][k] as f64).sum());
-            (v[0] / v[2], v[1] / v[2])
-        };
-        let p0 = ndc(poly[0]);
-        let mut best: Option<[f64; 3]> = None;
-        for k in 1..poly.len() - 1 {
-            let (p1, p2) = (ndc(poly[k]), ndc(poly[k + 1]));
-            let area = (p1.0 - p0.0) * (p2.1 - p0.1) - (p2.0 - p0.0) * (p1.1 - p0.1);
-            if area == 0.0 || !area.is_finite() {
-                continue;
-            }
-            let l1 = ((x - p0.0) * (p2.1 - p0.1) - (p2.0 - p0.0) * (y - p0.1)) / area;
-            let l2 = ((p1.0 - p0.0) * (y - p0.1) - (x - p0.0) * (p1.1 - p0.1)) / area;
-            let l0 = 1.0 - l1 - l2;
-            let w = [0, 1, 2].map(|i| l0 * poly[0][i] + l1 * poly[k][i] + l2 * poly[k + 1][i]);
-            let inside = l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9;
-            if inside || best.is_none() {
-                best = Some(w);
-                if inside {
-                    break;
-                }
-            }
-        }
-        best
     }
+    if poly.len() < 3 {
+        return None;
+    }
+    // Project the polygon's corners to NDC.
+    let ndc = |b: [f64; 3]| -> (f64, f64) {
+        let v: [f64; 3] = [0, 1, 3].map(|k| (0..3).map(|i| b[i] * c[i][k] as f64).sum());
+        (v[0] / v[2], v[1] / v[2])
+    };
+    let p0 = ndc(poly[0]);
+    let mut best: Option<[f64; 3]> = None;
+    for k in 1..poly.len() - 1 {
+        let (p1, p2) = (ndc(poly[k]), ndc(poly[k + 1]));
+        let area = (p1.0 - p0.0) * (p2.1 - p0.1) - (p2.0 - p0.0) * (p1.1 - p0.1);
+        if area == 0.0 || !area.is_finite() {
+            continue;
+        }
+        let l1 = ((x - p0.0) * (p2.1 - p0.1) - (p2.0 - p0.0) * (y - p0.1)) / area;
+        let l2 = ((p1.0 - p0.0) * (y - p0.1) - (x - p0.0) * (p1.1 - p0.1)) / area;
+        let l0 = 1.0 - l1 - l2;
+        let w = [0, 1, 2].map(|i| l0 * poly[0][i] + l1 * poly[k][i] + l2 * poly[k + 1][i]);
+        let inside = l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9;
+        if inside || best.is_none() {
+            best = Some(w);
+            if inside {
+                break;
+            }
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -253,7 +260,9 @@ mod tests {
         assert!(matches!(small.kind, Kind::Small { .. }));
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
         let rows = [h(c[1]).cross(h(c[2])), h(c[2]).cross(h(c[0])), h(c[0]).cross(h(c[1]))];
-        let general = TriSetup { kind: Kind::General { rows }, ..small };
+        let w = [c[0].w as f64, c[1].w as f64, c[2].w as f64];
+        let general =
+            TriSetup { kind: Kind::General(Box::new(General { rows, w, clip: c })), front: small.front };
         for (x, y) in [(0.31, 0.205), (0.305, 0.202), (0.315, 0.21), (0.31, 0.215)] {
             let (a, b) = (small.perspective(x, y), general.perspective(x, y));
             for k in 0..3 {

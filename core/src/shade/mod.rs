@@ -72,7 +72,7 @@ pub struct ShadeContext<'a> {
 pub struct ShadeScratch {
     slot: Vec<u32>,
     ids: Vec<u32>,
-    setups: Vec<(u32, [usize; 3], TriSetup)>,
+    setups: Vec<(u32, [u32; 3], TriSetup)>,
 }
 
 impl<'a> ShadeContext<'a> {
@@ -121,9 +121,10 @@ impl<'a> ShadeContext<'a> {
             let surface = &self.surfaces[sk];
             let t = (id - s_lo) as usize;
             let ix = &surface.mesh.indices[3 * t..3 * t + 3];
-            let idx = [ix[0] as usize, ix[1] as usize, ix[2] as usize];
-            let setup = TriSetup::new([surface.clip[idx[0]], surface.clip[idx[1]], surface.clip[idx[2]]]);
-            setups.push((sk as u32, idx, setup));
+            let idx = [ix[0], ix[1], ix[2]];
+            let c =
+                [surface.clip[idx[0] as usize], surface.clip[idx[1] as usize], surface.clip[idx[2] as usize]];
+            setups.push((sk as u32, idx, TriSetup::new(c)));
         }
         // 3. Shade.
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
@@ -134,7 +135,8 @@ impl<'a> ShadeContext<'a> {
                 let k = row + i as usize;
                 let Some((sk, idx, setup)) = setups.get(slot[k] as usize) else { continue };
                 let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
-                out[k] = self.shade_sample(&self.surfaces[*sk as usize], *idx, setup, x, y);
+                let idx = idx.map(|i| i as usize);
+                out[k] = self.shade_sample(&self.surfaces[*sk as usize], idx, setup, x, y);
             }
         }
     }
