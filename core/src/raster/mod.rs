@@ -143,8 +143,21 @@ where
     B: Send,
     F: Fn(&VisTile<'_>, &mut B) + Sync,
 {
-    assert!(vp.width <= MAX_GRID && vp.height <= MAX_GRID, "sample grid over MAX_GRID");
-    assert_eq!(bands.len(), band_count(vp, tile), "one output per band");
+    if vp.width > MAX_GRID || vp.height > MAX_GRID {
+        return Err(crate::error::Error::Limit {
+            pointer: "/image".into(),
+            what: "sample grid side (image side × samples per axis)",
+            actual: vp.width.max(vp.height) as u64,
+            limit: MAX_GRID as u64,
+        });
+    }
+    if bands.len() != band_count(vp, tile) {
+        return Err(crate::error::Error::Internal(format!(
+            "{} band outputs for {} bands",
+            bands.len(),
+            band_count(vp, tile)
+        )));
+    }
     let bins = bin::bin(draws, vp, tile, cancel)?;
     let rects = bins.rects();
     let tiles_x = bins.tiles_x() as usize;
