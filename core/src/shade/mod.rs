@@ -99,13 +99,23 @@ impl<'a> ShadeContext<'a> {
         let ShadeScratch { slot, ids, setups } = scratch;
         slot.clear();
         ids.clear();
+        // A run continues to the right, or straight down from the row above.
+        let w = r.w as usize;
         let mut last = EMPTY;
-        for &id in vis.ids {
-            if id != EMPTY && id != last {
+        for (k, &id) in vis.ids.iter().enumerate() {
+            let s = if id == EMPTY {
+                u32::MAX
+            } else if id == last {
+                ids.len() as u32 - 1
+            } else if k >= w && vis.ids[k - w] == id {
+                last = EMPTY;
+                slot[k - w]
+            } else {
                 ids.push(id);
                 last = id;
-            }
-            slot.push(if id == EMPTY { u32::MAX } else { ids.len() as u32 - 1 });
+                ids.len() as u32 - 1
+            };
+            slot.push(s);
         }
         // 2. One setup per run.
         setups.clear();
