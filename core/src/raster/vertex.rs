@@ -65,6 +65,15 @@ pub fn outcode(c: Vec4) -> u8 {
     o
 }
 
+/// Rounds a window coordinate (in samples) to 24.8 fixed point, halves upwards. Inside the
+/// guard band |v·256| < 2^30, so the offset makes the truncating cast a floor (and avoids a
+/// libm `round` call per vertex).
+#[inline(always)]
+fn snap(v: f64) -> i32 {
+    const OFFSET: f64 = (1u64 << 30) as f64;
+    ((v * ONE as f64 + 0.5 + OFFSET) as i64 - (1i64 << 30)) as i32
+}
+
 /// Projects one clip-space point that is inside every clip plane to window space.
 #[inline]
 pub fn to_window(c: Vec4, vp: Viewport) -> ScreenVertex {
@@ -72,12 +81,7 @@ pub fn to_window(c: Vec4, vp: Viewport) -> ScreenVertex {
     let sx = (c.x as f64 * inv_w * 0.5 + 0.5) * vp.width as f64;
     let sy = (0.5 - c.y as f64 * inv_w * 0.5) * vp.height as f64;
     let z = (c.z as f64 * inv_w * 0.5 + 0.5) as f32;
-    ScreenVertex {
-        x: (sx * ONE as f64).round() as i32,
-        y: (sy * ONE as f64).round() as i32,
-        z: z.clamp(0.0, 1.0),
-        out: 0,
-    }
+    ScreenVertex { x: snap(sx), y: snap(sy), z: z.clamp(0.0, 1.0), out: 0 }
 }
 
 /// Projects every vertex (in parallel for large meshes).
