@@ -77,19 +77,7 @@ fn grid() -> Grid {
     let mvp = (cam.view_proj * Mat4::IDENTITY.as_dmat4()).as_mat4();
     let clip: Vec<Vec4> = world.iter().map(|&p| mvp * p.extend(1.0)).collect();
     let v = |i: usize, j: usize| (j * (NX + 1) + i) as u32;
-    let mut indices = Vec::with_capacity(NX * NY * 6);
-    for j in 0..NY {
-        for i in 0..NX {
-            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
-            // s to the right, t up: (a, b, c) is counter-clockwise seen from the front.
-            // Alternate the diagonal so that both directions occur.
-            if (i + j) % 2 == 0 {
-                indices.extend_from_slice(&[a, b, c, a, c, d]);
-            } else {
-                indices.extend_from_slice(&[a, b, d, b, c, d]);
-            }
-        }
-    }
+    let indices = grid_indices(NX, NY);
     let mut outline = Vec::new();
     outline.extend((0..NX).map(|i| v(i, 0)));
     outline.extend((0..NY).map(|j| v(NX, j)));
@@ -466,18 +454,7 @@ fn ground_grid(cam: &Camera, n: usize, half: f64, z0: f64, z1: f64) -> (Vec<Vec4
             clip.push(mvp * p.extend(1.0));
         }
     }
-    let vi = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-    let mut indices = Vec::new();
-    for j in 0..n {
-        for i in 0..n {
-            let (a, b, c, d) = (vi(i, j), vi(i + 1, j), vi(i + 1, j + 1), vi(i, j + 1));
-            if (i + j) % 2 == 0 {
-                indices.extend_from_slice(&[a, b, c, a, c, d]);
-            } else {
-                indices.extend_from_slice(&[a, b, d, b, c, d]);
-            }
-        }
-    }
+    let indices = grid_indices(n, n);
     (clip, indices)
 }
 
@@ -567,4 +544,23 @@ fn clipped_grid_case(k: usize, cam: Camera) {
         assert_eq!(t.holes, 0, "cull={cull:?}: cracks along clipped shared edges");
         assert_eq!(t.outside_hits, 0, "cull={cull:?}: samples covered outside the visible ground");
     }
+}
+
+/// Triangle indices of an `nx` × `ny` quad grid with `(nx + 1)` vertices per row: s to the
+/// right, t up, so (a, b, c) is counter-clockwise seen from the front; the diagonal alternates
+/// so that both directions occur.
+fn grid_indices(nx: usize, ny: usize) -> Vec<u32> {
+    let v = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+    let mut indices = Vec::with_capacity(nx * ny * 6);
+    for j in 0..ny {
+        for i in 0..nx {
+            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+            if (i + j) % 2 == 0 {
+                indices.extend_from_slice(&[a, b, c, a, c, d]);
+            } else {
+                indices.extend_from_slice(&[a, b, d, b, c, d]);
+            }
+        }
+    }
+    indices
 }

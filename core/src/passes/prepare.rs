@@ -12,7 +12,7 @@ use std::sync::Arc;
 use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use crate::assets::Assets;
-use crate::decode::gltf::{self, GltfPrimitive};
+use crate::decode::gltf::{self, GltfMaterial};
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, camera, primitives};
 use crate::limits::Limits;
@@ -85,8 +85,9 @@ impl Prepared {
     }
 }
 
-/// A decoded glTF file: each primitive with its mesh shared.
-type ImportedModel = Vec<(Arc<Mesh>, GltfPrimitive)>;
+/// A decoded glTF file: each primitive's mesh (shared by every object using the file), its
+/// material and its node transform.
+type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4)>;
 
 fn v3(a: [f32; 3]) -> Vec3 {
     Vec3::from_array(a)
@@ -162,14 +163,14 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
                         }
                         e => e,
                     })?;
-                    let prims: Vec<_> = prims.into_iter().map(|p| (Arc::new(p.mesh.clone()), p)).collect();
+                    let prims: Vec<_> =
+                        prims.into_iter().map(|p| (Arc::new(p.mesh), p.material, p.transform)).collect();
                     let prims = Arc::new(prims);
                     gltf_cache.insert(name, prims.clone());
                     prims
                 }
             };
-            for (mesh, prim) in prims.iter() {
-                let gm = &prim.material;
+            for (mesh, gm, transform) in prims.iter() {
                 let (m, c) = match scene_material {
                     // A scene material replaces the file's.
                     Some(m) => (surface(m, Vec3::ONE, 1.0), cull(m.cull)),
@@ -179,7 +180,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
                         (surface(&base, gm.base_color.truncate(), gm.base_color.w), c)
                     }
                 };
-                placed.push((mesh.clone(), model * prim.transform, m, c));
+                placed.push((mesh.clone(), model * *transform, m, c));
             }
         }
         for (mesh, model, material, cull) in placed {
