@@ -17,7 +17,7 @@ for prefix in "${prefixes[@]}"; do
   while read -r name median _; do
     scene="fixtures/bench/$name.json"
     [ -f "$scene" ] || { printf '%-22s %10s %10s %8s\n' "$name" "$median" "-" "-"; continue; }
-    ./target/release/tessel render "$scene" -o "$tmp/$name.png" --frames 30 --warm 5 --timings "$tmp/$name.json"
+    "${CARGO_TARGET_DIR:-target}/release/tessel" render "$scene" -o "$tmp/$name.png" --frames 30 --warm 5 --timings "$tmp/$name.json"
     ours=$(python3 -c "import json,sys; print('%.1f' % json.load(open(sys.argv[1]))['median_ms'])" "$tmp/$name.json")
     ratio=$(python3 -c "import sys; print('%.2f' % (float(sys.argv[1]) / float(sys.argv[2])))" "$ours" "$median")
     printf '%-22s %10.1f %10s %8s\n' "$name" "$median" "$ours" "$ratio"

@@ -15,8 +15,8 @@ use tessel_core::image::RgbaImage;
 use tessel_core::output::encode::Encoding8;
 use tessel_core::passes::{Drawable, Frame, LayerPlan, Prepared};
 use tessel_core::raster::{self, Cull, Draw, RasterStats, Viewport, bin, tile, vertex};
-use tessel_core::shade::SurfaceMaterial;
 use tessel_core::shade::interp::Mode;
+use tessel_core::shade::{AlphaMode, SurfaceMaterial};
 
 // ---------------------------------------------------------------------------------------------
 // Camera and ray casting
@@ -195,12 +195,28 @@ pub fn mesh(positions: Vec<Vec3>, colors: Vec<Vec4>, indices: Vec<u32>) -> Mesh 
 
 /// An unlit white material (the output is the vertex colour).
 pub fn unlit() -> SurfaceMaterial {
-    SurfaceMaterial { color: Vec3::ONE, alpha: 1.0, specular: 0.0, shininess: 1.0, unlit: true }
+    SurfaceMaterial {
+        color: Vec3::ONE,
+        alpha: 1.0,
+        specular: 0.0,
+        shininess: 1.0,
+        unlit: true,
+        texture: None,
+        alpha_mode: AlphaMode::Blend,
+    }
 }
 
 /// A lit material.
 pub fn lit(color: Vec3, specular: f32, shininess: f32) -> SurfaceMaterial {
-    SurfaceMaterial { color, alpha: 1.0, specular, shininess, unlit: false }
+    SurfaceMaterial {
+        color,
+        alpha: 1.0,
+        specular,
+        shininess,
+        unlit: false,
+        texture: None,
+        alpha_mode: AlphaMode::Blend,
+    }
 }
 
 /// One object of a custom scene.
@@ -258,6 +274,8 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
             .map(|(k, o)| drawable(o, &format!("/objects/{k}")))
             .collect(),
         layers: vec![LayerPlan { name: "main".into(), objects: (0..n).collect() }],
+        maps: Vec::new(),
+        map_names: Vec::new(),
     }
 }
 

@@ -1,4 +1,5 @@
-//! Cross-crate test support: fixture writers and the rendering harness.
+//! Cross-crate test support: fixture writers, the rendering harness, and the S1 reference.
 
 pub mod glb;
 pub mod harness;
+pub mod s1;

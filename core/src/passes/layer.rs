@@ -76,6 +76,7 @@ pub fn render_layer(
         eye: p.eye,
         mode: p.mode,
         grid,
+        maps: &p.maps,
     };
     let tile = (TILE_SAMPLES / s).max(1) * s;
     let (w, h) = (p.width as usize, p.height as usize);

@@ -12,16 +12,18 @@ use std::sync::Arc;
 use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use crate::assets::Assets;
-use crate::decode::gltf::{self, GltfMaterial};
+use crate::decode::gltf::{self, AlphaMode, GltfMaterial};
+use crate::decode::image::decode_image;
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, camera, primitives};
 use crate::limits::Limits;
 use crate::output::encode::Encoding8;
 use crate::raster::Cull;
 use crate::scene::{self, Encoding, Interpolation, Light as SceneLight, MeshSource, Scene};
-use crate::shade::SurfaceMaterial;
 use crate::shade::interp::Mode;
 use crate::shade::light::Light;
+use crate::shade::{SurfaceMaterial, TextureBinding};
+use crate::texture::{Sampler, Texture, Usage, procedural};
 
 /// One mesh to draw, placed and with its material.
 #[derive(Debug, Clone)]
@@ -76,9 +78,19 @@ pub struct Prepared {
     pub objects: Vec<Drawable>,
     /// Layers in stacking order (bottom first).
     pub layers: Vec<LayerPlan>,
+    /// Every map a material samples, decoded or generated once per (name, usage); a map read
+    /// with a mip-mapped filter builds its chain on its first minified lookup.
+    pub maps: Vec<Texture>,
+    /// The name of each of [`Prepared::maps`].
+    pub map_names: Vec<String>,
 }
 
 impl Prepared {
+    /// How many maps have built a mip chain so far (on demand, by a minified lookup).
+    pub fn mip_chains_built(&self) -> usize {
+        self.maps.iter().filter(|m| m.built_on_demand()).count()
+    }
+
     /// Triangles the scene draws.
     pub fn triangle_count(&self) -> u64 {
         self.objects.iter().map(|o| o.mesh.triangle_count() as u64).sum()
@@ -87,7 +99,50 @@ impl Prepared {
 
 /// A decoded glTF file: each primitive's mesh (shared by every object using the file), its
 /// material and its node transform.
-type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4)>;
+type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, Option<TextureBinding>)>;
+
+/// The maps of a render, each decoded once per name and usage.
+struct MapTable<'s> {
+    scene: &'s Scene,
+    assets: &'s Assets,
+    limits: &'s Limits,
+    index: BTreeMap<(String, bool), u32>,
+    maps: Vec<Texture>,
+    names: Vec<String>,
+}
+
+impl MapTable<'_> {
+    /// The binding for a scene material's texture: the map's index (decoding or generating it
+    /// the first time), and its sampler.
+    fn bind(&mut self, t: &scene::TextureRef) -> Result<TextureBinding> {
+        let usage = if t.data { Usage::Data } else { Usage::Color };
+        let sampler = Sampler::from(t);
+        let key = (t.map.clone(), t.data);
+        let k = match self.index.get(&key) {
+            Some(&k) => k,
+            None => {
+                let texture = if let Some(def) = self.scene.maps.get(&t.map) {
+                    procedural::generate(def, usage)
+                } else {
+                    let bytes = self
+                        .assets
+                        .get(&t.map)
+                        .ok_or_else(|| Error::MissingAsset { name: t.map.clone(), pointer: String::new() })?;
+                    decode_image(&t.map, bytes, usage, self.limits)?
+                };
+                let k = self.maps.len() as u32;
+                self.maps.push(texture);
+                self.names.push(t.map.clone());
+                self.index.insert(key, k);
+                k
+            }
+        };
+        if sampler.needs_mips() {
+            self.maps[k as usize].mips_on_demand();
+        }
+        Ok(TextureBinding { map: k, sampler })
+    }
+}
 
 fn v3(a: [f32; 3]) -> Vec3 {
     Vec3::from_array(a)
@@ -132,6 +187,22 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         });
     }
 
+    let mut maps =
+        MapTable { scene, assets, limits, index: BTreeMap::new(), maps: Vec::new(), names: Vec::new() };
+    let mut bound: BTreeMap<&str, Option<TextureBinding>> = BTreeMap::new();
+    for (name, m) in &scene.materials {
+        // Only materials some object uses read their maps.
+        if !scene.objects.iter().any(|o| o.material.as_deref() == Some(name.as_str())) {
+            continue;
+        }
+        let binding = match &m.texture {
+            Some(t) => {
+                Some(maps.bind(t).map_err(|e| with_pointer(e, &format!("/materials/{name}/texture/map")))?)
+            }
+            None => None,
+        };
+        bound.insert(name, binding);
+    }
     let mut gltf_cache: BTreeMap<&str, Arc<ImportedModel>> = BTreeMap::new();
     let mut objects = Vec::new();
     let mut layers: Vec<LayerPlan> = Vec::new();
@@ -140,6 +211,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         let pointer = format!("/objects/{i}");
         let model = obj.transform.matrix();
         let scene_material = obj.material.as_ref().and_then(|m| scene.materials.get(m));
+        let texture = obj.material.as_deref().and_then(|m| bound.get(m).copied().flatten());
         let mut placed: Vec<(Arc<Mesh>, Mat4, SurfaceMaterial, Cull)> = Vec::new();
         if let Some(src) = &obj.mesh {
             let mesh = match src {
@@ -148,7 +220,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
                 MeshSource::Box(b) => primitives::cuboid(b.size),
             };
             let m = scene_material.cloned().unwrap_or_default();
-            placed.push((Arc::new(mesh), model, surface(&m, Vec3::ONE, 1.0), cull(m.cull)));
+            placed.push((Arc::new(mesh), model, surface(&m, Vec3::ONE, 1.0, texture), cull(m.cull)));
         } else if let Some(name) = &obj.gltf {
             let prims = match gltf_cache.get(name.as_str()) {
                 Some(p) => p.clone(),
@@ -157,27 +229,53 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
                         name: name.clone(),
                         pointer: format!("{pointer}/gltf"),
                     })?;
-                    let prims = gltf::import(name, bytes, assets, limits).map_err(|e| match e {
-                        Error::Limit { what, actual, limit, .. } => {
-                            Error::Limit { pointer: format!("{pointer}/gltf"), what, actual, limit }
-                        }
-                        e => e,
-                    })?;
-                    let prims: Vec<_> =
-                        prims.into_iter().map(|p| (Arc::new(p.mesh), p.material, p.transform)).collect();
+                    let model = gltf::import_model(name, bytes, assets, limits)
+                        .map_err(|e| with_pointer(e, &format!("{pointer}/gltf")))?;
+                    // The model's images join the scene's maps (decoded once per file).
+                    let first = maps.maps.len() as u32;
+                    for (k, image) in model.images.into_iter().enumerate() {
+                        maps.maps.push(image);
+                        maps.names.push(format!("{name}#image{k}"));
+                    }
+                    let prims: Vec<_> = model
+                        .primitives
+                        .into_iter()
+                        .map(|p| {
+                            let texture = p.material.base_color_texture.map(|t| {
+                                let sampler = Sampler {
+                                    filter: t.filter,
+                                    wrap: t.wrap_s,
+                                    wrap_v: t.wrap_t,
+                                    anisotropy: Sampler::MAX_ANISOTROPY,
+                                };
+                                let map = first + t.image as u32;
+                                if sampler.needs_mips() {
+                                    maps.maps[map as usize].mips_on_demand();
+                                }
+                                TextureBinding { map, sampler }
+                            });
+                            (Arc::new(p.mesh), p.material, p.transform, texture)
+                        })
+                        .collect();
                     let prims = Arc::new(prims);
                     gltf_cache.insert(name, prims.clone());
                     prims
                 }
             };
-            for (mesh, gm, transform) in prims.iter() {
+            for (mesh, gm, transform, gltf_texture) in prims.iter() {
                 let (m, c) = match scene_material {
                     // A scene material replaces the file's.
-                    Some(m) => (surface(m, Vec3::ONE, 1.0), cull(m.cull)),
+                    Some(m) => (surface(m, Vec3::ONE, 1.0, texture), cull(m.cull)),
                     None => {
                         let base = scene::Material { unlit: gm.unlit, ..Default::default() };
                         let c = if gm.double_sided { Cull::None } else { Cull::Back };
-                        (surface(&base, gm.base_color.truncate(), gm.base_color.w), c)
+                        let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_texture);
+                        m.alpha_mode = match gm.alpha_mode {
+                            AlphaMode::Opaque => crate::shade::AlphaMode::Opaque,
+                            AlphaMode::Mask(cutoff) => crate::shade::AlphaMode::Mask(cutoff),
+                            AlphaMode::Blend => crate::shade::AlphaMode::Blend,
+                        };
+                        (m, c)
                     }
                 };
                 placed.push((mesh.clone(), model * *transform, m, c));
@@ -226,16 +324,33 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         lights,
         objects,
         layers,
+        maps: maps.maps,
+        map_names: maps.names,
     })
 }
 
-fn surface(m: &scene::Material, tint: Vec3, alpha: f32) -> SurfaceMaterial {
+/// Gives a pointer-less error (from a decoder) the pointer of the scene field that named it.
+fn with_pointer(e: Error, pointer: &str) -> Error {
+    match e {
+        Error::Limit { pointer: p, what, actual, limit } if p.is_empty() => {
+            Error::Limit { pointer: pointer.into(), what, actual, limit }
+        }
+        Error::MissingAsset { name, pointer: p } if p.is_empty() => {
+            Error::MissingAsset { name, pointer: pointer.into() }
+        }
+        e => e,
+    }
+}
+
+fn surface(m: &scene::Material, tint: Vec3, alpha: f32, texture: Option<TextureBinding>) -> SurfaceMaterial {
     SurfaceMaterial {
         color: v3(m.color) * tint,
         alpha: m.alpha * alpha,
         specular: m.specular,
         shininess: m.shininess,
         unlit: m.unlit,
+        texture,
+        alpha_mode: crate::shade::AlphaMode::Blend,
     }
 }
 

@@ -298,11 +298,8 @@ fn unsupported_lists_the_examples_features() {
         [
             "/lights/0/directional/shadow",
             "/environment",
-            "/maps/checker",
-            "/materials/ground/texture",
             "/materials/mirror/reflection",
             "/materials/orange/bump",
-            "/materials/rock/texture",
             "/materials/rock/displacement",
             "/composite",
         ]

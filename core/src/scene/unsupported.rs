@@ -22,14 +22,8 @@ pub fn unsupported(scene: &Scene) -> Vec<Error> {
     if scene.environment.is_some() {
         flag("/environment".into(), "environment maps");
     }
-    for name in scene.maps.keys() {
-        flag(join("/maps", name), "procedural maps");
-    }
     for (name, m) in &scene.materials {
         let p = join("/materials", name);
-        if m.texture.is_some() {
-            flag(join(&p, "texture"), "textures");
-        }
         if m.bump.is_some() {
             flag(join(&p, "bump"), "bump mapping");
         }

@@ -32,6 +32,17 @@ pub enum Mode {
 /// Largest NDC extent of a triangle shaded by the f32 screen-space path.
 const SMALL_NDC: f32 = 1.0 / 16.0;
 
+/// Barycentric weights at a point and their derivatives along NDC x and y.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gradient {
+    /// The weights (summing to 1).
+    pub w: [f32; 3],
+    /// `∂w/∂x` in NDC units (summing to 0).
+    pub dx: [f32; 3],
+    /// `∂w/∂y` in NDC units (summing to 0).
+    pub dy: [f32; 3],
+}
+
 /// Per-triangle setup for barycentrics.
 ///
 /// Two exact formulations, chosen per triangle: a triangle wholly in front of the eye and small
@@ -148,6 +159,83 @@ impl TriSetup {
             Mode::Perspective => self.perspective(x, y),
             Mode::Flat => [0.0, 0.0, 1.0],
             Mode::Affine => self.affine(x, y),
+        }
+    }
+
+    /// The weights for `mode` at NDC point (x, y) and their exact derivatives along NDC x and y:
+    /// what texture filtering needs for the footprint of a sample. `step` is the sample spacing
+    /// in NDC (used only by the rare affine weights over a near-clipped piece, which are
+    /// differenced over one sample).
+    ///
+    /// Perspective-correct weights are `β = b / Σb` with `b` linear in (x, y) (the adjugate rows
+    /// of `M`, or `b_i = l_i / w_i` with the screen-space barycentrics `l`), so
+    /// `∂β_i/∂x = (∂b_i/∂x − β_i Σ_j ∂b_j/∂x) / Σb`: analytic per sample, no 2×2-quad differences,
+    /// so the footprint is right at grazing angles and across a triangle. Flat weights are
+    /// constant (zero derivatives).
+    pub fn weights_with_derivatives(&self, mode: Mode, x: f64, y: f64, step: [f64; 2]) -> Gradient {
+        match mode {
+            Mode::Flat => Gradient { w: [0.0, 0.0, 1.0], dx: [0.0; 3], dy: [0.0; 3] },
+            Mode::Perspective => self.perspective_gradient(x, y),
+            Mode::Affine => match self.kind {
+                Kind::Small { p0, e1, e2, inv_area, .. } => {
+                    let (dl_dx, dl_dy) = Self::screen_gradient(e1, e2, inv_area);
+                    Gradient { w: Self::screen(p0, e1, e2, inv_area, x, y), dx: dl_dx, dy: dl_dy }
+                }
+                Kind::General(_) => {
+                    let w = self.affine(x, y);
+                    let (hx, hy) = (0.5 * step[0], 0.5 * step[1]);
+                    let diff = |a: [f32; 3], b: [f32; 3], h: f64| {
+                        [0, 1, 2].map(|i| ((a[i] - b[i]) as f64 / (2.0 * h)) as f32)
+                    };
+                    let dx = diff(self.affine(x + hx, y), self.affine(x - hx, y), hx);
+                    let dy = diff(self.affine(x, y + hy), self.affine(x, y - hy), hy);
+                    Gradient { w, dx, dy }
+                }
+            },
+        }
+    }
+
+    /// `∂l/∂x`, `∂l/∂y` of the small path's screen-space barycentrics (constant per triangle).
+    #[inline(always)]
+    fn screen_gradient(e1: [f32; 2], e2: [f32; 2], inv_area: f32) -> ([f32; 3], [f32; 3]) {
+        let (l1x, l1y) = (e2[1] * inv_area, -e2[0] * inv_area);
+        let (l2x, l2y) = (-e1[1] * inv_area, e1[0] * inv_area);
+        ([-l1x - l2x, l1x, l2x], [-l1y - l2y, l1y, l2y])
+    }
+
+    fn perspective_gradient(&self, x: f64, y: f64) -> Gradient {
+        match self.kind {
+            Kind::Small { p0, e1, e2, inv_area, q } => {
+                let l = Self::screen(p0, e1, e2, inv_area, x, y);
+                let (lx, ly) = Self::screen_gradient(e1, e2, inv_area);
+                let b = [l[0] * q[0], l[1] * q[1], l[2] * q[2]];
+                let r = 1.0 / (b[0] + b[1] + b[2]);
+                if !r.is_finite() {
+                    return Gradient { w: l, dx: lx, dy: ly };
+                }
+                let w = [b[0] * r, b[1] * r, b[2] * r];
+                let bx = [lx[0] * q[0], lx[1] * q[1], lx[2] * q[2]];
+                let by = [ly[0] * q[0], ly[1] * q[1], ly[2] * q[2]];
+                let (sx, sy) = (bx[0] + bx[1] + bx[2], by[0] + by[1] + by[2]);
+                let dx = [0, 1, 2].map(|i| (bx[i] - w[i] * sx) * r);
+                let dy = [0, 1, 2].map(|i| (by[i] - w[i] * sy) * r);
+                Gradient { w, dx, dy }
+            }
+            Kind::General(ref g) => {
+                let rows = g.rows;
+                let p = DVec3::new(x, y, 1.0);
+                let b = [rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)];
+                let s = b[0] + b[1] + b[2];
+                if !(s != 0.0 && s.is_finite()) {
+                    return Gradient { w: [1.0 / 3.0; 3], dx: [0.0; 3], dy: [0.0; 3] };
+                }
+                let r = 1.0 / s;
+                let w = b.map(|v| v * r);
+                let (sx, sy) = (rows[0].x + rows[1].x + rows[2].x, rows[0].y + rows[1].y + rows[2].y);
+                let dx = [0, 1, 2].map(|i| ((rows[i].x - w[i] * sx) * r) as f32);
+                let dy = [0, 1, 2].map(|i| ((rows[i].y - w[i] * sy) * r) as f32);
+                Gradient { w: w.map(|v| v as f32), dx, dy }
+            }
         }
     }
 
@@ -270,6 +358,34 @@ mod tests {
             }
         }
         assert_eq!(small.front, general.front);
+    }
+
+    #[test]
+    fn derivatives_match_central_differences() {
+        let h = 1e-4;
+        let small = [
+            Vec4::new(0.30, 0.20, 0.5, 1.0),
+            Vec4::new(0.64, 0.40, 0.9, 2.0),
+            Vec4::new(0.93, 0.66, 2.0, 3.0),
+        ];
+        for c in [tri(), small] {
+            let s = TriSetup::new(c);
+            for mode in [Mode::Perspective, Mode::Affine] {
+                let (x, y) = (0.31, 0.205);
+                let g = s.weights_with_derivatives(mode, x, y, [h, h]);
+                assert_eq!(g.w, s.weights(mode, x, y));
+                let fx = |x: f64, y: f64| s.weights(mode, x, y);
+                for i in 0..3 {
+                    let nx = (fx(x + h, y)[i] - fx(x - h, y)[i]) as f64 / (2.0 * h);
+                    let ny = (fx(x, y + h)[i] - fx(x, y - h)[i]) as f64 / (2.0 * h);
+                    let tol = 2e-3 * (1.0 + nx.abs().max(ny.abs()));
+                    assert!((g.dx[i] as f64 - nx).abs() < tol, "{mode:?} dx {i}: {} vs {nx}", g.dx[i]);
+                    assert!((g.dy[i] as f64 - ny).abs() < tol, "{mode:?} dy {i}: {} vs {ny}", g.dy[i]);
+                }
+            }
+            let flat = s.weights_with_derivatives(Mode::Flat, 0.0, 0.0, [h, h]);
+            assert_eq!((flat.dx, flat.dy), ([0.0; 3], [0.0; 3]));
+        }
     }
 
     #[test]

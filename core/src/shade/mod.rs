@@ -11,10 +11,11 @@
 pub mod interp;
 pub mod light;
 
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
+use crate::texture::{Sampler, Texture};
 use interp::{Mode, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
@@ -31,6 +32,34 @@ pub struct SurfaceMaterial {
     pub shininess: f32,
     /// Unlit: the base colour (times vertex colour) is the output.
     pub unlit: bool,
+    /// A colour map multiplying the base colour (RGB and alpha), through the mesh's UVs.
+    pub texture: Option<TextureBinding>,
+    /// What the final alpha means.
+    pub alpha_mode: AlphaMode,
+}
+
+/// How a surface's alpha (material × texture × vertex colour) becomes coverage (glTF's
+/// `alphaMode`). The renderer keeps the nearest surface per sample, so a transparent sample
+/// shows what lies behind the *layer* (the background, or the layers under it), not other
+/// surfaces of the same layer: put see-through objects in a layer of their own.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum AlphaMode {
+    /// Alpha is ignored: the surface is opaque.
+    Opaque,
+    /// Alpha at or above the cutoff is opaque, below it fully transparent.
+    Mask(f32),
+    /// Alpha is coverage, premultiplied into the colour (scene materials).
+    #[default]
+    Blend,
+}
+
+/// A map bound to a material: which of the pass's maps, read how.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TextureBinding {
+    /// Index into [`ShadeContext::maps`].
+    pub map: u32,
+    /// Filter, wrap and anisotropy.
+    pub sampler: Sampler,
 }
 
 /// One drawn mesh, as shading sees it.
@@ -65,6 +94,8 @@ pub struct ShadeContext<'a> {
     pub mode: Mode,
     /// The sample grid.
     pub grid: Viewport,
+    /// The decoded maps that materials' [`TextureBinding`]s index.
+    pub maps: &'a [Texture],
 }
 
 /// Reusable per-worker memory of [`ShadeContext::shade_tile`].
@@ -153,10 +184,27 @@ impl<'a> ShadeContext<'a> {
 
     #[inline]
     fn shade_sample(&self, s: &Surface<'_>, idx: [usize; 3], setup: &TriSetup, x: f64, y: f64) -> [f32; 4] {
-        let wv = setup.weights(self.mode, x, y);
         let mesh = s.mesh;
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
+        let wv = match m.texture {
+            None => setup.weights(self.mode, x, y),
+            Some(t) => {
+                // One sample's footprint: the derivatives per NDC unit times the sample spacing
+                // (screen y runs down while NDC y runs up; the footprint does not mind the sign).
+                let step = [2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64];
+                let g = setup.weights_with_derivatives(self.mode, x, y, step);
+                if !mesh.uvs.is_empty() {
+                    let uv: Vec2 = lerp3(&mesh.uvs, idx, g.w);
+                    let duv_dx = lerp3(&mesh.uvs, idx, g.dx) * step[0] as f32;
+                    let duv_dy = lerp3(&mesh.uvs, idx, g.dy) * step[1] as f32;
+                    if let Some(map) = self.maps.get(t.map as usize) {
+                        base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
+                    }
+                }
+                g.w
+            }
+        };
         if !mesh.colors.is_empty() {
             base *= lerp3(&mesh.colors, idx, wv);
         }
@@ -176,8 +224,19 @@ impl<'a> ShadeContext<'a> {
                 SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
             blinn_phong(self.lights, self.ambient, &params, p, n, v)
         };
-        // Weights sum to 1 only to rounding: an opaque surface must stay exactly opaque.
-        let a = if base.w > 1.0 - 1e-6 { 1.0 } else { base.w.max(0.0) };
+        let a = match m.alpha_mode {
+            AlphaMode::Opaque => 1.0,
+            AlphaMode::Mask(cutoff) => {
+                if base.w >= cutoff {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            // Weights sum to 1 only to rounding: an opaque surface must stay exactly opaque.
+            AlphaMode::Blend if base.w > 1.0 - 1e-6 => 1.0,
+            AlphaMode::Blend => base.w.max(0.0),
+        };
         [rgb.x * a, rgb.y * a, rgb.z * a, a]
     }
 }

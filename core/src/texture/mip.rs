@@ -140,7 +140,7 @@ impl Texture {
                 }
             }
         }
-        Ok(Texture { width: first.width, height: first.height, levels })
+        Ok(Texture::with_levels(first.width, first.height, levels))
     }
 }
 
@@ -261,11 +261,10 @@ mod tests {
 
     #[test]
     fn inconsistent_levels_do_not_panic() {
-        let mut t =
-            Texture { width: 4, height: 4, levels: vec![Level { width: 4, height: 4, texels: vec![] }] };
+        let mut t = Texture::with_levels(4, 4, vec![Level { width: 4, height: 4, texels: vec![] }]);
         assert_eq!(t.build_mips(), 3);
         assert_eq!(t.levels[2].texels, [[0.0; 4]]);
-        let mut empty = Texture { width: 0, height: 0, levels: vec![] };
+        let mut empty = Texture::with_levels(0, 0, vec![]);
         assert_eq!(empty.build_mips(), 0);
     }
 }

@@ -27,6 +27,8 @@ pub mod procedural;
 pub mod sample;
 pub mod wrap;
 
+use std::sync::OnceLock;
+
 pub use sample::Sampler;
 pub use wrap::wrap;
 
@@ -77,6 +79,11 @@ impl Level {
 
 /// A sampled map: level 0 at full size and, once [`Texture::build_mips`] ran (or the chain was
 /// given to [`Texture::from_levels`]), its mip levels, each half the size of the one before.
+///
+/// A texture may instead make its chain **on demand** ([`Texture::mips_on_demand`]): the chain is
+/// then built by the first lookup that is minified (level of detail above 0), once, whichever
+/// thread gets there first, and a map that is never minified never gets one (SCENE.md: "mipmaps
+/// are built only for maps that are minified somewhere").
 #[derive(Debug, Clone, PartialEq)]
 pub struct Texture {
     /// Width of level 0 in texels.
@@ -85,12 +92,22 @@ pub struct Texture {
     pub height: u32,
     /// Level 0 first, then each mip level (floor-halved sides, at least 1) down to at most 1×1.
     pub levels: Vec<Level>,
+    /// Whether missing mip levels are built by the first minified lookup.
+    on_demand: bool,
+    /// Levels 1.. built on demand (only when `on_demand` and `levels` holds level 0 alone).
+    built: OnceLock<Vec<Level>>,
 }
 
 impl Texture {
     /// A texture of one level (no mips yet), taking its size from the level.
     pub fn from_level(level: Level) -> Self {
-        Texture { width: level.width, height: level.height, levels: vec![level] }
+        Texture::with_levels(level.width, level.height, vec![level])
+    }
+
+    /// A texture of `width × height` with exactly these `levels` (not checked: see
+    /// [`Texture::from_levels`] for the checked form). Every lookup tolerates inconsistent levels.
+    pub fn with_levels(width: u32, height: u32, levels: Vec<Level>) -> Self {
+        Texture { width, height, levels, on_demand: false, built: OnceLock::new() }
     }
 
     /// A one-level texture of `width × height` texels (row-major, row 0 at `v = 0`).
@@ -107,8 +124,55 @@ impl Texture {
         self.levels.first()
     }
 
-    /// Whether the texture has a mip chain beyond level 0.
+    /// Whether the texture has a mip chain beyond level 0 (given, or built on demand by now).
     pub fn has_mips(&self) -> bool {
-        self.levels.len() > 1
+        self.levels.len() > 1 || self.built.get().is_some_and(|b| !b.is_empty())
+    }
+
+    /// Makes the chain on demand: if the texture has level 0 only, the first lookup that needs
+    /// level 1 or below builds the whole box-filtered chain ([`mip::downsample`]). A texture
+    /// with levels already (an uploaded chain) keeps them.
+    pub fn mips_on_demand(&mut self) {
+        self.on_demand = self.levels.len() == 1;
+    }
+
+    /// Whether an on-demand chain has been built (the renderer counts these).
+    pub fn built_on_demand(&self) -> bool {
+        self.built.get().is_some()
+    }
+
+    /// How many levels lookups may use: the given ones, or the whole chain an on-demand texture
+    /// will have (`1 + ⌊log2 max(w, h)⌋`), without building it.
+    #[inline]
+    pub fn level_count(&self) -> usize {
+        match self.levels.first() {
+            Some(l0) if self.on_demand => 1 + (l0.width.max(l0.height).max(1)).ilog2() as usize,
+            _ => self.levels.len(),
+        }
+    }
+
+    /// Level `k`, building an on-demand chain the first time a level below 0 is asked for.
+    #[inline]
+    pub fn level(&self, k: usize) -> Option<&Level> {
+        if k < self.levels.len() {
+            return self.levels.get(k);
+        }
+        if !self.on_demand {
+            return None;
+        }
+        self.built
+            .get_or_init(|| {
+                let mut chain: Vec<Level> = Vec::new();
+                let mut last = self.levels.first();
+                while let Some(l) = last {
+                    if l.width <= 1 && l.height <= 1 {
+                        break;
+                    }
+                    chain.push(mip::downsample(l));
+                    last = chain.last();
+                }
+                chain
+            })
+            .get(k - self.levels.len())
     }
 }

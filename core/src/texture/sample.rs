@@ -10,17 +10,21 @@
 //!   `ρ = max(|∂(uv·size)/∂x|, |∂(uv·size)/∂y|)` (lengths in level-0 texels, GL's eq. 8.7);
 //!   `λ ≤ 0` is magnification (bilinear on level 0), otherwise `λ` is clamped to the last level
 //!   and bilinear lookups in levels `⌊λ⌋` and `⌊λ⌋ + 1` are blended by `fract λ`.
-//! * `anisotropic` — the pixel's footprint is the ellipse that the Jacobian `J = ∂(s,t)/∂(x,y)`
-//!   (in level-0 texels) makes of the unit disc: its semi-axes are the singular values
-//!   `σ_max ≥ σ_min` of `J` and its major axis is the first left singular vector. It takes
-//!   `N = min(⌈σ_max/σ_min⌉, anisotropy)` trilinear probes at `λ = log2(σ_max/N)`, at the centres
-//!   of `N` equal segments of the major axis (offsets `((k + ½)/N − ½)·σ_max`, the footprint's
-//!   extent being one pixel), and averages them with equal (box) weights. Box weights because the
-//!   reference is the box-filtered pixel (S1 scores against `∬ c dA / area`) and each probe
-//!   already integrates its own `σ_max/N` segment, so the probes tile the footprint rather than
-//!   overlap. `N = 1` (an isotropic footprint, or `anisotropy` 1) is exactly `trilinear`.
-//!   The ellipse, rather than GL's reference "longer of the two columns of `J`", keeps the axis
-//!   and the ratio right for rotated and sheared footprints.
+//! * `anisotropic` — a footprint filter that is exact where it can be. The pixel's footprint is
+//!   the ellipse that the Jacobian `J = ∂(s,t)/∂(x,y)` (in level-0 texels) makes of the unit disc:
+//!   its semi-axes are the singular values `σ_max ≥ σ_min` of `J` and its major axis is the first
+//!   left singular vector. It takes `N = min(⌈σ_max/σ_min⌉, anisotropy)` probes at the centres of
+//!   `N` equal segments of the major axis (offsets `((k + ½)/N − ½)·σ_max`, the footprint's extent
+//!   being one pixel) and averages them with equal (box) weights. Each probe is an **area probe**
+//!   ([`area`], [`Texture::area_mip`]): the exact mean of the nearest-texel reconstruction over an
+//!   axis-aligned box the size of its `σ_max/N × σ_min` segment (sides `√((e_x·l)² + (e_y·σ_min)²)`,
+//!   its second moments), in the mip level where the box is one to two texels wide, blended with
+//!   the next. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
+//!   (S1 scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
+//!   where bilinear's tent blurs every texel edge by a texel; and the probes tile the footprint
+//!   rather than overlap. The ellipse, rather than GL's "longer of the two columns of `J`", keeps
+//!   the axis and the ratio right for rotated and sheared footprints. On S1 this scores 53 / 48 dB
+//!   (coarse / fine) where GL's scheme is modelled at 35.5 / 25.1 (BENCHMARKS.md).
 //!
 //! **Robustness:** a NaN coordinate samples at 0 (∞ too, except under `clamp`, where it is the
 //! edge); a NaN derivative counts as 0 (so a footprint of only NaN is magnification, level 0) and
@@ -28,7 +32,7 @@
 //! index is wrapped into its level and fetched with a checked read, so nothing indexes out of
 //! bounds and no lookup turns finite texels into NaN.
 
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
 use super::wrap::{reduce, wrap};
 use super::{Level, Texture};
@@ -40,8 +44,10 @@ use crate::scene::{Filter, TextureRef, Wrap};
 pub struct Sampler {
     /// Which filter ([`Filter`]).
     pub filter: Filter,
-    /// What lies outside `uv` 0 to 1 ([`Wrap`]).
+    /// What lies outside `u` 0 to 1 ([`Wrap`]), and outside `v` too unless `wrap_v` differs.
     pub wrap: Wrap,
+    /// What lies outside `v` 0 to 1 (glTF's `wrapT`; the scene format has one `wrap` for both).
+    pub wrap_v: Wrap,
     /// Most trilinear probes per lookup for [`Filter::Anisotropic`]; clamped to
     /// `1..=`[`Sampler::MAX_ANISOTROPY`] when used.
     pub anisotropy: u32,
@@ -49,13 +55,18 @@ pub struct Sampler {
 
 impl Default for Sampler {
     fn default() -> Self {
-        Sampler { filter: Filter::default(), wrap: Wrap::default(), anisotropy: Self::MAX_ANISOTROPY }
+        Sampler {
+            filter: Filter::default(),
+            wrap: Wrap::default(),
+            wrap_v: Wrap::default(),
+            anisotropy: Self::MAX_ANISOTROPY,
+        }
     }
 }
 
 impl From<&TextureRef> for Sampler {
     fn from(t: &TextureRef) -> Self {
-        Sampler { filter: t.filter, wrap: t.wrap, anisotropy: t.anisotropy }
+        Sampler { filter: t.filter, wrap: t.wrap, wrap_v: t.wrap, anisotropy: t.anisotropy }
     }
 }
 
@@ -65,7 +76,13 @@ impl Sampler {
 
     /// A sampler with `filter` and `wrap` and the full anisotropy of 16.
     pub fn new(filter: Filter, wrap: Wrap) -> Self {
-        Sampler { filter, wrap, ..Sampler::default() }
+        Sampler { filter, wrap, wrap_v: wrap, ..Sampler::default() }
+    }
+
+    /// The wrap modes along `u` and `v`.
+    #[inline]
+    pub fn wraps(&self) -> Wraps {
+        Wraps { u: self.wrap, v: self.wrap_v }
     }
 
     /// Whether this sampler reads mip levels (so the texture needs [`Texture::build_mips`]).
@@ -74,31 +91,85 @@ impl Sampler {
     }
 }
 
-#[inline]
-fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
-    // a + t·(b − a): exact at t = 0 and for equal inputs (a flat region stays exactly flat).
-    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2]), a[3] + t * (b[3] - a[3])]
+/// Wrap modes per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Wraps {
+    /// Along `u` (texel columns).
+    pub u: Wrap,
+    /// Along `v` (texel rows).
+    pub v: Wrap,
 }
 
-#[inline]
-fn fetch(level: &Level, x: i64, y: i64, mode: Wrap) -> [f32; 4] {
-    level.texel(wrap(x, level.width, mode), wrap(y, level.height, mode))
+impl From<Wrap> for Wraps {
+    fn from(w: Wrap) -> Self {
+        Wraps { u: w, v: w }
+    }
+}
+
+#[inline(always)]
+fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
+    // a + t·(b − a): exact at t = 0 and for equal inputs (a flat region stays exactly flat).
+    let (a, b) = (Vec4::from_array(a), Vec4::from_array(b));
+    (a + (b - a) * t).to_array()
+}
+
+/// `⌊x⌋` for the bounded coordinates the filters use (|x| < 2³¹, or NaN → 0), without the
+/// library call that `f32::floor` is on baseline x86-64.
+#[inline(always)]
+fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// `log2 x` to about 1e-7 relative for finite `x > 0` (−∞ for 0, negative or NaN; ∞ for ∞), with
+/// no library call: the exponent from the bits, the mantissa (scaled into `[√½, √2)`) from the
+/// series `ln m = 2·atanh s`, `s = (m − 1)/(m + 1)`, `|s| ≤ 0.172`, to the s⁷ term.
+#[inline(always)]
+pub(crate) fn log2(x: f32) -> f32 {
+    if x.is_nan() || x <= 0.0 {
+        return f32::NEG_INFINITY;
+    }
+    if x == f32::INFINITY {
+        return x;
+    }
+    // Subnormals: scale up first.
+    let (x, bias) = if x < f32::MIN_POSITIVE { (x * (1u64 << 32) as f32, 32) } else { (x, 0) };
+    let bits = x.to_bits();
+    let mut e = ((bits >> 23) & 0xff) as i32 - 127 - bias;
+    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    if m > std::f32::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let ln = 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0))));
+    e as f32 + ln * std::f32::consts::LOG2_E
+}
+
+#[inline(always)]
+fn fetch(level: &Level, x: i64, y: i64, mode: Wraps) -> [f32; 4] {
+    let (x, y) = (wrap(x, level.width, mode.u), wrap(y, level.height, mode.v));
+    let i = y as usize * level.width as usize + x as usize;
+    level.texels.get(i).copied().unwrap_or([0.0; 4])
 }
 
 /// GL NEAREST in one level.
 #[inline]
-pub fn nearest(level: &Level, u: f32, v: f32, mode: Wrap) -> [f32; 4] {
-    let x = (reduce(u, mode) * level.width as f32).floor() as i64;
-    let y = (reduce(v, mode) * level.height as f32).floor() as i64;
+pub fn nearest(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
+    let mode = mode.into();
+    let x = floor(reduce(u, mode.u) * level.width as f32) as i64;
+    let y = floor(reduce(v, mode.v) * level.height as f32) as i64;
     fetch(level, x, y, mode)
 }
 
 /// GL LINEAR in one level.
 #[inline]
-pub fn bilinear(level: &Level, u: f32, v: f32, mode: Wrap) -> [f32; 4] {
-    let x = reduce(u, mode) * level.width as f32 - 0.5;
-    let y = reduce(v, mode) * level.height as f32 - 0.5;
-    let (fx, fy) = (x.floor(), y.floor());
+pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
+    let mode = mode.into();
+    let x = reduce(u, mode.u) * level.width as f32 - 0.5;
+    let y = reduce(v, mode.v) * level.height as f32 - 0.5;
+    let (fx, fy) = (floor(x), floor(y));
     let (ax, ay) = (x - fx, y - fy);
     let (x0, y0) = (fx as i64, fy as i64);
     let top = lerp4(fetch(level, x0, y0, mode), fetch(level, x0 + 1, y0, mode), ax);
@@ -106,7 +177,78 @@ pub fn bilinear(level: &Level, u: f32, v: f32, mode: Wrap) -> [f32; 4] {
     lerp4(top, bottom, ay)
 }
 
+/// The texels a box of width `e` (texels, clamped to at most 2) centred at `c` overlaps, as the
+/// first texel and the fraction of the box over it and the next two (`e → 0` is nearest
+/// sampling: all the weight on the texel under `c`).
+#[inline(always)]
+fn overlap(c: f32, e: f32) -> (i64, [f32; 3]) {
+    let e = e.clamp(0.0, 2.0);
+    let (lo, hi) = (c - 0.5 * e, c + 0.5 * e);
+    let i = floor(lo);
+    if e <= 1e-6 {
+        return (floor(c) as i64, [1.0, 0.0, 0.0]);
+    }
+    let r = 1.0 / e;
+    let w0 = ((i + 1.0).min(hi) - lo) * r;
+    let w1 = ((i + 2.0).min(hi) - (i + 1.0)).max(0.0) * r;
+    let w2 = (hi - (i + 2.0)).max(0.0) * r;
+    (i as i64, [w0, w1, w2])
+}
+
+/// The exact mean of one level's nearest-texel reconstruction over an axis-aligned box of
+/// `ext` texels (each side clamped to at most two texels, so it overlaps at most 3×3 texels)
+/// centred at `(u, v)`. Unlike bilinear's tent this is right under magnification: a pixel that
+/// lies inside one texel gets that texel exactly, and one across an edge gets the two texels in
+/// proportion to its area on each.
+#[inline]
+pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) -> [f32; 4] {
+    let mode = mode.into();
+    let x = reduce(u, mode.u) * level.width as f32;
+    let y = reduce(v, mode.v) * level.height as f32;
+    let (x0, wx) = overlap(x, ext.x);
+    let (y0, wy) = overlap(y, ext.y);
+    let mut acc = Vec4::ZERO;
+    for (j, &wj) in wy.iter().enumerate() {
+        if wj == 0.0 {
+            continue;
+        }
+        let mut row = Vec4::ZERO;
+        for (i, &wi) in wx.iter().enumerate() {
+            if wi != 0.0 {
+                row += wi * Vec4::from_array(fetch(level, x0 + i as i64, y0 + j as i64, mode));
+            }
+        }
+        acc += wj * row;
+    }
+    acc.to_array()
+}
+
 impl Texture {
+    /// An [`area`] lookup of a box `ext0` level-0 texels wide, in the mip level(s) where it is
+    /// about one texel: level 0 when it fits in a texel there, else levels `⌊λ⌋` and `⌊λ⌋ + 1`
+    /// (`λ = log2` of the longer side) blended by the fraction, the box scaled to each.
+    pub fn area_mip(&self, uv: Vec2, ext0: Vec2, mode: impl Into<Wraps>) -> [f32; 4] {
+        let mode = mode.into();
+        let Some(base) = self.levels.first() else { return [0.0; 4] };
+        let lambda = self.clamp_lambda(log2(ext0.x.max(ext0.y)));
+        let k = lambda as usize;
+        let t = lambda - k as f32;
+        let probe = |level: &Level| {
+            let scale =
+                Vec2::new(level.width as f32 / base.width as f32, level.height as f32 / base.height as f32);
+            area(level, uv.x, uv.y, ext0 * scale, mode)
+        };
+        let Some(a) = self.level(k) else { return [0.0; 4] };
+        let near = probe(a);
+        if t <= 0.0 {
+            return near;
+        }
+        match self.level(k + 1) {
+            Some(b) => lerp4(near, probe(b), t),
+            None => near,
+        }
+    }
+
     /// GL's scale factor `ρ`: the longer of the two pixel derivatives, in level-0 texels. NaN
     /// components are ignored (0 if both are NaN); may be infinite.
     pub fn rho(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
@@ -120,33 +262,49 @@ impl Texture {
     /// The level of detail `λ = log2 ρ` clamped to `[0, levels − 1]` (0 when magnified, or for NaN
     /// derivatives; the last level for infinite ones).
     pub fn lambda(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
-        self.clamp_lambda(self.rho(duv_dx, duv_dy).log2())
+        let Some(base) = self.levels.first() else { return 0.0 };
+        let size = Vec2::new(base.width as f32, base.height as f32);
+        // ½·log2 ρ², without the square roots.
+        let (x, y) = ((duv_dx * size).length_squared(), (duv_dy * size).length_squared());
+        self.clamp_lambda(0.5 * log2(x.max(y).max(0.0)))
     }
 
     #[inline]
     fn clamp_lambda(&self, lambda: f32) -> f32 {
-        let last = self.levels.len().saturating_sub(1) as f32;
+        let last = self.level_count().saturating_sub(1) as f32;
         // NaN fails the comparison and counts as magnification.
         if lambda > 0.0 { lambda.min(last) } else { 0.0 }
     }
 
     /// GL LINEAR_MIPMAP_LINEAR at level of detail `lambda` (clamped here): bilinear in levels
     /// `⌊λ⌋` and `⌊λ⌋ + 1`, blended by the fraction. Transparent black for a texture without levels.
-    pub fn trilinear(&self, uv: Vec2, lambda: f32, mode: Wrap) -> [f32; 4] {
+    pub fn trilinear(&self, uv: Vec2, lambda: f32, mode: impl Into<Wraps>) -> [f32; 4] {
+        let mode = mode.into();
         let l = self.clamp_lambda(lambda);
         let k = l as usize;
         let t = l - k as f32;
-        let Some(a) = self.levels.get(k) else { return [0.0; 4] };
+        let Some(a) = self.level(k) else { return [0.0; 4] };
         let near = bilinear(a, uv.x, uv.y, mode);
-        match self.levels.get(k + 1) {
-            Some(b) if t > 0.0 => lerp4(near, bilinear(b, uv.x, uv.y, mode), t),
-            _ => near,
+        if t <= 0.0 {
+            return near;
+        }
+        match self.level(k + 1) {
+            Some(b) => lerp4(near, bilinear(b, uv.x, uv.y, mode), t),
+            None => near,
         }
     }
 
     /// The anisotropic filter of the module documentation, at most `max_probes` (clamped to
     /// `1..=16`) trilinear probes along the footprint's major axis.
-    pub fn anisotropic(&self, uv: Vec2, duv_dx: Vec2, duv_dy: Vec2, max_probes: u32, mode: Wrap) -> [f32; 4] {
+    pub fn anisotropic(
+        &self,
+        uv: Vec2,
+        duv_dx: Vec2,
+        duv_dy: Vec2,
+        max_probes: u32,
+        mode: impl Into<Wraps>,
+    ) -> [f32; 4] {
+        let mode = mode.into();
         let Some(base) = self.levels.first() else { return [0.0; 4] };
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         let (w, h) = (base.width as f32, base.height as f32);
@@ -154,7 +312,7 @@ impl Texture {
         let (a, b, c, d) = (duv_dx.x * w, duv_dy.x * w, duv_dx.y * h, duv_dy.y * h);
         // J·Jᵀ, whose eigenvalues are σ².
         let (m00, m01, m11) = (a * a + b * b, a * c + b * d, c * c + d * d);
-        if !(m00.is_finite() && m01.is_finite() && m11.is_finite()) || max_probes == 1 {
+        if !(m00.is_finite() && m01.is_finite() && m11.is_finite()) {
             return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode);
         }
         let half_trace = 0.5 * (m00 + m11);
@@ -162,8 +320,8 @@ impl Texture {
         let big = half_trace + disc;
         let s_max = big.sqrt();
         if s_max.is_nan() || s_max <= 0.0 {
-            // No footprint at all: magnification.
-            return self.trilinear(uv, 0.0, mode);
+            // No footprint at all: the nearest texel.
+            return self.area_mip(uv, Vec2::ZERO, mode);
         }
         // σ_min = |det J| / σ_max, which does not cancel as `half_trace − disc` would.
         let s_min = (a * d - b * c).abs() / s_max;
@@ -175,31 +333,32 @@ impl Texture {
         } else {
             max_probes
         };
-        if n <= 1 {
-            return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode);
-        }
         // The major axis: an eigenvector of J·Jᵀ for σ_max², from whichever row of
         // (J·Jᵀ − σ²I) is better conditioned.
         let (e1, e2) = (Vec2::new(m01, big - m00), Vec2::new(big - m11, m01));
         let e = if e1.length_squared() >= e2.length_squared() { e1 } else { e2 };
         let e = e.try_normalize().unwrap_or(if m00 >= m11 { Vec2::X } else { Vec2::Y });
+        // Each probe covers a 1/n-th of the major axis and all of the minor one: the box around
+        // that rectangle, in level-0 texels.
+        let along = s_max / n as f32;
+        let ext = Vec2::new(
+            ((e.x * along) * (e.x * along) + (e.y * s_min) * (e.y * s_min)).sqrt(),
+            ((e.y * along) * (e.y * along) + (e.x * s_min) * (e.x * s_min)).sqrt(),
+        );
+        if n <= 1 {
+            return self.area_mip(uv, ext, mode);
+        }
         // The whole axis (one pixel across) in uv units.
         let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
-        let lambda = (s_max / n as f32).log2();
         // Offsets are added to coordinates reduced by whole periods, so they keep their precision.
-        let centre = match mode {
-            Wrap::Clamp => uv,
-            _ => Vec2::new(reduce(uv.x, mode), reduce(uv.y, mode)),
-        };
-        let mut acc = [0.0f32; 4];
+        let reduced = |c: f32, m: Wrap| if m == Wrap::Clamp { c } else { reduce(c, m) };
+        let centre = Vec2::new(reduced(uv.x, mode.u), reduced(uv.y, mode.v));
+        let mut acc = Vec4::ZERO;
         for k in 0..n {
             let o = (k as f32 + 0.5) / n as f32 - 0.5;
-            let p = self.trilinear(centre + o * axis, lambda, mode);
-            for ch in 0..4 {
-                acc[ch] += p[ch];
-            }
+            acc += Vec4::from_array(self.area_mip(centre + o * axis, ext, mode));
         }
-        acc.map(|s| s / n as f32)
+        (acc / n as f32).to_array()
     }
 
     /// One filtered lookup at `uv` for a pixel whose footprint has derivatives `duv_dx`, `duv_dy`
@@ -208,10 +367,10 @@ impl Texture {
     pub fn sample(&self, s: &Sampler, uv: Vec2, duv_dx: Vec2, duv_dy: Vec2) -> [f32; 4] {
         let Some(base) = self.levels.first() else { return [0.0; 4] };
         match s.filter {
-            Filter::Nearest => nearest(base, uv.x, uv.y, s.wrap),
-            Filter::Bilinear => bilinear(base, uv.x, uv.y, s.wrap),
-            Filter::Trilinear => self.trilinear(uv, self.lambda(duv_dx, duv_dy), s.wrap),
-            Filter::Anisotropic => self.anisotropic(uv, duv_dx, duv_dy, s.anisotropy, s.wrap),
+            Filter::Nearest => nearest(base, uv.x, uv.y, s.wraps()),
+            Filter::Bilinear => bilinear(base, uv.x, uv.y, s.wraps()),
+            Filter::Trilinear => self.trilinear(uv, self.lambda(duv_dx, duv_dy), s.wraps()),
+            Filter::Anisotropic => self.anisotropic(uv, duv_dx, duv_dy, s.anisotropy, s.wraps()),
         }
     }
 }
@@ -238,6 +397,45 @@ mod tests {
 
     fn near(a: f32, b: f32) -> bool {
         (a - b).abs() <= 1e-6
+    }
+
+    #[test]
+    fn the_fast_log2_and_floor_are_exact_enough() {
+        let mut worst = 0.0f32;
+        let mut x = 1e-30f32;
+        while x < 1e30 {
+            worst = worst.max((log2(x) - x.log2()).abs() / x.log2().abs().max(1.0));
+            x *= 1.0137;
+        }
+        assert!(worst < 3e-7, "{worst}");
+        assert_eq!(log2(1.0), 0.0);
+        assert_eq!(log2(8.0), 3.0);
+        assert_eq!(log2(0.0), f32::NEG_INFINITY);
+        assert_eq!(log2(f32::NAN), f32::NEG_INFINITY);
+        assert_eq!(log2(f32::INFINITY), f32::INFINITY);
+        assert!((log2(1e-40) - 1e-40f32.log2()).abs() < 1e-4);
+        for v in [-2.5f32, -2.0, -0.5, -0.0, 0.0, 0.3, 1.0, 7.9999, 8192.5, -8193.25] {
+            assert_eq!(floor(v), v.floor(), "{v}");
+        }
+    }
+
+    #[test]
+    fn on_demand_mips_are_built_only_when_minified() {
+        let mut t = grey(4, &[&[0.0, 1.0, 0.0, 1.0], &[1.0, 0.0, 1.0, 0.0]]);
+        t.mips_on_demand();
+        assert_eq!(t.level_count(), 3);
+        let tri = s(Filter::Trilinear, Wrap::Repeat);
+        let uv = Vec2::new(0.3, 0.6);
+        // Magnified: level 0 only, nothing built.
+        let _ = t.sample(&tri, uv, Vec2::new(0.01, 0.0), Vec2::new(0.0, 0.01));
+        assert!(!t.built_on_demand() && !t.has_mips());
+        // Minified: the chain appears, and reads as an eagerly built one.
+        let d = Vec2::new(0.6, 0.0);
+        let got = t.sample(&tri, uv, d, d.perp());
+        assert!(t.built_on_demand() && t.has_mips());
+        let mut eager = grey(4, &[&[0.0, 1.0, 0.0, 1.0], &[1.0, 0.0, 1.0, 0.0]]);
+        eager.build_mips();
+        assert_eq!(got, eager.sample(&tri, uv, d, d.perp()));
     }
 
     #[test]
@@ -375,7 +573,7 @@ mod tests {
         let odd = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, -1e30, 0.3, f32::MIN_POSITIVE, 0.0];
         for filter in [Filter::Nearest, Filter::Bilinear, Filter::Trilinear, Filter::Anisotropic] {
             for wrap in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
-                let sam = Sampler { filter, wrap, anisotropy: 99 };
+                let sam = Sampler { filter, wrap, wrap_v: wrap, anisotropy: 99 };
                 for &a in &odd {
                     for &b in &odd {
                         for &d in &odd {
@@ -396,10 +594,9 @@ mod tests {
         assert_eq!(t.sample(&sam, uv, Vec2::new(f32::INFINITY, 0.0), ZERO)[0], mean);
         assert_eq!(t.lambda(Vec2::NAN, Vec2::new(2.0 / 3.0, 0.0)), 1.0);
         // A texture without levels, or with a level missing its texels, reads transparent black.
-        let empty = Texture { width: 0, height: 0, levels: vec![] };
+        let empty = Texture::with_levels(0, 0, vec![]);
         assert_eq!(empty.sample(&sam, uv, ZERO, ZERO), [0.0; 4]);
-        let broken =
-            Texture { width: 4, height: 4, levels: vec![Level { width: 4, height: 4, texels: vec![] }] };
+        let broken = Texture::with_levels(4, 4, vec![Level { width: 4, height: 4, texels: vec![] }]);
         assert_eq!(broken.sample(&s(Filter::Bilinear, Wrap::Clamp), uv, ZERO, ZERO), [0.0; 4]);
     }
 
@@ -417,28 +614,35 @@ mod tests {
     }
 
     #[test]
-    fn anisotropic_equals_trilinear_for_isotropic_footprints() {
+    fn anisotropic_is_the_box_filter_under_magnification_and_no_worse_than_trilinear() {
         let t = checker(64, 4);
-        let aniso = Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, anisotropy: 16 };
+        let aniso =
+            Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, wrap_v: Wrap::Repeat, anisotropy: 16 };
         let tri = s(Filter::Trilinear, Wrap::Repeat);
-        for k in 0..50 {
-            let uv = Vec2::new(k as f32 * 0.0731, k as f32 * 0.0417 - 1.0);
-            for scale in [0.3f32, 1.0, 2.7, 6.0, 40.0] {
-                let r = scale / 64.0;
-                // Axis-aligned: bit for bit the same lookup.
-                let (dx, dy) = (Vec2::new(r, 0.0), Vec2::new(0.0, r));
-                assert_eq!(t.sample(&aniso, uv, dx, dy), t.sample(&tri, uv, dx, dy));
-                // Rotated by 30°: still one probe, still trilinear.
-                let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
-                let (dx, dy) = (Vec2::new(c * r, sn * r), Vec2::new(-sn * r, c * r));
-                assert_eq!(t.sample(&aniso, uv, dx, dy), t.sample(&tri, uv, dx, dy));
+        let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+        for scale in [0.1f32, 0.3, 0.7, 2.7, 6.0] {
+            let r = scale / 64.0;
+            let axis = (Vec2::new(r, 0.0), Vec2::new(0.0, r));
+            let rotated = (Vec2::new(c * r, sn * r), Vec2::new(-sn * r, c * r));
+            for (k, (dx, dy)) in [axis, rotated].into_iter().enumerate() {
+                let (e_a, e_t) = (rmse_against_box(&t, &aniso, dx, dy), rmse_against_box(&t, &tri, dx, dy));
+                // Magnified and axis-aligned, the area probe is the box filter itself (what is
+                // left is the truth's own sampling error); bilinear's tent blurs every edge.
+                if scale < 1.0 && k == 0 {
+                    assert!(e_a < 0.01 && e_a < 0.2 * e_t, "{scale}: aniso {e_a:.4} trilinear {e_t:.4}");
+                }
+                // Minified, the clamped box is a little sharper than the tents (measured 0.0396 vs
+                // 0.0362 at 2.7 texels per pixel): close, never far worse.
+                assert!(e_a <= e_t * 1.15, "{scale} {k}: aniso {e_a:.4} trilinear {e_t:.4}");
             }
         }
-        // anisotropy 1 is trilinear whatever the footprint.
+        // anisotropy 1 is one probe whatever the footprint: on a rotated 16:1 footprint it cannot
+        // follow the ellipse and is worse than 16 probes.
         let one = Sampler { anisotropy: 1, ..aniso };
-        let (dx, dy) = (Vec2::new(16.0 / 64.0, 0.0), Vec2::new(0.0, 1.0 / 64.0));
-        let uv = Vec2::new(0.3, 0.6);
-        assert_eq!(t.sample(&one, uv, dx, dy), t.sample(&tri, uv, dx, dy));
+        let (c, sn) = (35f32.to_radians().cos(), 35f32.to_radians().sin());
+        let (dx, dy) = (Vec2::new(c, sn) * (16.0 / 64.0), Vec2::new(-sn, c) * (1.0 / 64.0));
+        let (e16, e1) = (rmse_against_box(&t, &aniso, dx, dy), rmse_against_box(&t, &one, dx, dy));
+        assert!(e16 < 0.5 * e1, "16 probes {e16:.4}, one {e1:.4}");
     }
 
     /// RMSE of `filter` against the box-filtered truth over a grid of lookups, for a pixel whose
@@ -473,7 +677,8 @@ mod tests {
     fn anisotropic_beats_trilinear_on_a_16_to_1_footprint() {
         // 128² checker of 16-texel checks: the nearest reconstruction is the ideal checker.
         let t = checker(128, 16);
-        let aniso = Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, anisotropy: 16 };
+        let aniso =
+            Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, wrap_v: Wrap::Repeat, anisotropy: 16 };
         let tri = s(Filter::Trilinear, Wrap::Repeat);
         // 16 texels along u, 1 along v; then the same footprint rotated by 35°.
         let (c, sn) = (35f32.to_radians().cos(), 35f32.to_radians().sin());
@@ -516,7 +721,10 @@ mod tests {
             data: false,
         };
         let sam = Sampler::from(&r);
-        assert_eq!(sam, Sampler { filter: Filter::Anisotropic, wrap: Wrap::Mirror, anisotropy: 8 });
+        assert_eq!(
+            sam,
+            Sampler { filter: Filter::Anisotropic, wrap: Wrap::Mirror, wrap_v: Wrap::Mirror, anisotropy: 8 }
+        );
         assert!(sam.needs_mips());
         assert!(!Sampler::new(Filter::Bilinear, Wrap::Clamp).needs_mips());
     }

@@ -17,10 +17,14 @@ use crate::scene::Wrap;
 /// and every `i64` is accepted, `i64::MIN` and `i64::MAX` included.
 #[inline]
 pub fn wrap(coord: i64, size: u32, mode: Wrap) -> u32 {
+    let s = i64::from(size);
+    // Inside the level every mode is the identity: the common case, without a division.
+    if (0..s).contains(&coord) {
+        return coord as u32;
+    }
     if size == 0 {
         return 0;
     }
-    let s = i64::from(size);
     match mode {
         Wrap::Repeat => coord.rem_euclid(s) as u32,
         Wrap::Clamp => coord.clamp(0, s - 1) as u32,
@@ -49,6 +53,12 @@ pub(crate) fn reduce(u: f32, mode: Wrap) -> f32 {
         return 0.0;
     }
     match mode {
+        // ⌊u/2⌋ by truncation where that is exact and cheap (no library call on baseline x86-64).
+        Wrap::Repeat | Wrap::Mirror if u.abs() < 8_388_608.0 => {
+            let h = u * 0.5;
+            let t = h as i32 as f32;
+            u - 2.0 * if t > h { t - 1.0 } else { t }
+        }
         Wrap::Repeat | Wrap::Mirror if u.is_finite() => u - 2.0 * (u * 0.5).floor(),
         Wrap::Repeat | Wrap::Mirror => 0.0,
         Wrap::Clamp => u.clamp(-4.0, 4.0),

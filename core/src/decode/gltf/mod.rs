@@ -1,13 +1,20 @@
-//! glTF 2.0 geometry import: `.glb` or `.gltf` bytes in, triangle meshes with world transforms
-//! and base materials out.
+//! glTF 2.0 import: `.glb` or `.gltf` bytes in, triangle meshes with world transforms,
+//! materials and their decoded images out.
 //!
-//! [`import`] takes the bytes of one model (binary `.glb` or JSON `.gltf`), the request's
-//! [`Assets`] (to resolve external buffers) and the [`Limits`]. It gives one [`GltfPrimitive`]
-//! per drawn primitive instance, in scene order (depth-first, parents before children): the
-//! primitive's [`Mesh`] in its own object space, the world transform of the node that draws it,
-//! and its [`GltfMaterial`]. Positions are in the model's units; glTF is right-handed with +y
-//! up like our world, so no axis conversion is applied. Vertex colours are linear (glTF's
-//! convention) and stored as given; `base_color` is the linear `baseColorFactor`.
+//! [`import_model`] takes the bytes of one model (binary `.glb` or JSON `.gltf`), the request's
+//! [`Assets`] (to resolve external buffers and images) and the [`Limits`]. It gives a
+//! [`GltfModel`]: one [`GltfPrimitive`] per drawn primitive instance, in scene order
+//! (depth-first, parents before children), and the images those primitives' materials use.
+//! Each primitive holds its [`Mesh`] in its own object space, the world transform of the node
+//! that draws it, and its [`GltfMaterial`]. Positions are in the model's units; glTF is
+//! right-handed with +y up like our world, so no axis conversion is applied. Vertex colours are
+//! linear (glTF's convention) and stored as given; `base_color` is the linear
+//! `baseColorFactor`. [`import`] is the same import, keeping only the primitives.
+//!
+//! The code is split by concern: this file frames the file, parses and pre-checks the JSON,
+//! resolves buffers and URIs, reads accessors and walks the node hierarchy; `material.rs` reads
+//! materials, texture references and samplers; `images.rs` finds, budgets and decodes the images
+//! those materials use.
 //!
 //! # Why it is built this way
 //!
@@ -19,15 +26,19 @@
 //! Instead this module
 //!
 //! 1. splits a GLB itself, checking every chunk length;
-//! 2. deserialises the JSON with `gltf::json::Root::from_slice`, checks the one index the
-//!    validator trusts, then validates with `gltf::Document::from_json` (what
-//!    `Gltf::from_slice` does, minus the panics);
+//! 2. deserialises the JSON with `gltf::json::Root::from_slice`, checks the index the validator
+//!    trusts and every texture, sampler, image and image-view index (so that those errors name
+//!    their JSON pointer, e.g. `/materials/0/pbrMetallicRoughness/baseColorTexture/index`), then
+//!    validates with `gltf::Document::from_json` (what `Gltf::from_slice` does, minus the panics);
 //! 3. counts triangles and vertices from the accessors' declared counts and enforces
 //!    [`Limits::max_triangles`] *before* reading or allocating anything;
-//! 4. resolves buffers only from the GLB `BIN` chunk, base64 `data:` URIs, or uploads named by
-//!    a relative, percent-decoded path without `..` (never a scheme, an absolute path or a
-//!    backslash);
-//! 5. reads accessors itself, after checking view and accessor ranges with checked arithmetic.
+//! 4. resolves buffers and images only from the GLB `BIN` chunk, base64 `data:` URIs, or uploads
+//!    named by a relative, percent-decoded path without `..` (never a scheme, an absolute path
+//!    or a backslash);
+//! 5. reads accessors and image buffer views itself, after checking view and accessor ranges
+//!    with checked arithmetic;
+//! 6. reads every used image's header and enforces the per-image map limits and the model's
+//!    image budget ([`IMAGE_BUDGET_FACTOR`]) *before* decoding any image.
 //!
 //! No slice index or arithmetic in this module can panic on any input: every failure is an
 //! [`Error`].
@@ -51,10 +62,56 @@
 //! * Winding: triangles are kept in the file's order, counter-clockwise front faces in object
 //!   space. As glTF specifies (and as for any mirrored object), a `transform` with a negative
 //!   determinant flips which screen-space winding is front: whoever culls must apply that rule.
-//! * Materials: `baseColorFactor`, `doubleSided`, `KHR_materials_unlit` and the name. Textures
-//!   are not imported here. A primitive without a material gets glTF's default material.
+//! * Materials: `baseColorFactor`, `baseColorTexture`, `normalTexture` (with its `scale`),
+//!   `alphaMode` and `alphaCutoff`, `doubleSided`, `KHR_materials_unlit` and the name (see
+//!   below for textures). Metallic-roughness, occlusion and emissive textures and factors are
+//!   not imported, and their images are not decoded. A primitive without a material gets glTF's
+//!   default material.
+//! * Images: each glTF image some imported material uses is decoded once per use (colour or
+//!   data) into [`GltfModel::images`], level 0 only (mip chains are the renderer's business).
+//!   Sources: a `bufferView` (range-checked like an accessor's), a base64 `data:` URI, or an
+//!   upload, resolved exactly like buffer URIs (a missing upload is [`Error::MissingAsset`] at
+//!   `/images/{i}/uri`). The format is sniffed from the bytes (PNG or JPEG, as glTF allows);
+//!   `mimeType` is not needed and not trusted. Images no imported material uses are never read.
 //! * Not supported (a clear error): sparse accessors and any `extensionsRequired` other than
-//!   `KHR_materials_unlit` (Draco, meshopt, quantisation, ...).
+//!   `KHR_materials_unlit` (Draco, meshopt, quantisation, `KHR_texture_transform`,
+//!   `KHR_texture_basisu`, ...). Extensions that are only *used* are ignored: a
+//!   `KHR_texture_transform` on a texture reference is dropped (the texture is sampled
+//!   untransformed), and so is any other material or texture extension.
+//!
+//! # Textures and samplers
+//!
+//! A material's `baseColorTexture` becomes [`GltfMaterial::base_color_texture`], decoded as
+//! colour ([`Usage::Color`](crate::texture::Usage::Color): RGB sRGB-decoded to linear, alpha
+//! linear), and its `normalTexture` becomes [`GltfMaterial::normal_texture`], decoded as data
+//! ([`Usage::Data`](crate::texture::Usage::Data): `v / 255`, still in 0..1, not yet mapped to
+//! −1..1), with the normal `scale` in [`GltfTextureRef::scale`] (1 for base colour). Only
+//! `TEXCOORD_0` is imported, so a texture reference with a `texCoord` other than 0 is ignored:
+//! the material is imported without that texture, and its image is not decoded (unless another
+//! reference uses it). A texture without a sampler gets glTF's default (repeat, auto
+//! filtering). One filter applies to both minification and magnification:
+//!
+//! | glTF `minFilter` (and `magFilter`)                         | [`Filter`](crate::scene::Filter) |
+//! |------------------------------------------------------------|-----------|
+//! | `NEAREST` 9728, with `magFilter` `NEAREST` 9728 or absent  | `Nearest`   |
+//! | `NEAREST` 9728, with `magFilter` `LINEAR` 9729             | `Bilinear`  |
+//! | `LINEAR` 9729, any `magFilter`                             | `Bilinear`  |
+//! | any `*_MIPMAP_*` (9984, 9985, 9986, 9987), any `magFilter` | `Trilinear` |
+//! | absent, any `magFilter`                                    | `Trilinear` |
+//!
+//! | glTF `wrapS` / `wrapT`     | [`Wrap`](crate::scene::Wrap) |
+//! |----------------------------|----------|
+//! | `CLAMP_TO_EDGE` 33071      | `Clamp`  |
+//! | `MIRRORED_REPEAT` 33648    | `Mirror` |
+//! | `REPEAT` 10497, or absent  | `Repeat` |
+//!
+//! `alphaMode` becomes [`AlphaMode`]: `OPAQUE` (the default), `MASK` with its `alphaCutoff`
+//! (default 0.5; it must be a number ≥ 0) or `BLEND`; an `alphaCutoff` on a material that is
+//! not `MASK` is ignored, as glTF says. A texture, sampler or image index out of range is
+//! [`DecodeErrorKind::Malformed`] naming its JSON pointer.
+
+mod images;
+mod material;
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
@@ -70,32 +127,16 @@ use crate::assets::Assets;
 use crate::error::{DecodeErrorKind, Error, Result};
 use crate::geometry::mesh::Mesh;
 use crate::limits::Limits;
+use crate::texture::Texture;
+
+pub use images::IMAGE_BUDGET_FACTOR;
+pub use material::{AlphaMode, GltfMaterial, GltfTextureRef};
 
 /// The deepest node hierarchy [`import`] accepts: root nodes are at depth 1.
 pub const MAX_NODE_DEPTH: usize = 64;
 
 /// The only extension a glTF may *require* and still be imported.
 const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
-
-/// The part of a glTF material the renderer uses.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GltfMaterial {
-    /// `pbrMetallicRoughness.baseColorFactor`: linear RGBA (default (1, 1, 1, 1)).
-    pub base_color: Vec4,
-    /// Whether the material has `KHR_materials_unlit`: draw the base colour without lighting.
-    pub unlit: bool,
-    /// `doubleSided`: draw back faces too (and light them with the flipped normal).
-    pub double_sided: bool,
-    /// The material's name, if it has one.
-    pub name: Option<String>,
-}
-
-impl Default for GltfMaterial {
-    /// glTF's default material: white, lit, single-sided.
-    fn default() -> Self {
-        GltfMaterial { base_color: Vec4::ONE, unlit: false, double_sided: false, name: None }
-    }
-}
 
 /// One primitive instance of an imported glTF: what to draw, where, and with what.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,31 +146,51 @@ pub struct GltfPrimitive {
     /// World transform of the node that draws it (all its ancestors composed), column vectors.
     /// A negative determinant mirrors the mesh, which makes its front faces clockwise on screen.
     pub transform: Mat4,
-    /// Its material.
+    /// Its material; its texture references index [`GltfModel::images`].
     pub material: GltfMaterial,
 }
 
-/// Imports the triangle geometry of a glTF 2.0 model (`.glb` or `.gltf` bytes).
+/// An imported glTF model: its primitive instances and the images their materials use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfModel {
+    /// Every drawn primitive instance, in scene order (see the module documentation).
+    pub primitives: Vec<GltfPrimitive>,
+    /// The decoded images, indexed by [`GltfTextureRef::image`], in order of first use. Each
+    /// holds level 0 only (no mip chain): linear RGBA with straight alpha, row 0 the image's top
+    /// row (`v = 0`, as glTF's texture coordinates have it). A glTF image used both as colour
+    /// (sRGB-decoded) and as data (linear) appears twice, once per decoding.
+    pub images: Vec<Texture>,
+}
+
+/// Imports a glTF 2.0 model (`.glb` or `.gltf` bytes): its geometry, its materials and the
+/// images those materials use.
 ///
-/// `name` names the model in errors. External buffers are looked up in `assets` by their
-/// percent-decoded relative URI (so a buffer `"my%20mesh.bin"` needs an upload called
+/// `name` names the model in errors. External buffers and images are looked up in `assets` by
+/// their percent-decoded relative URI (so a buffer `"my%20mesh.bin"` needs an upload called
 /// `my mesh.bin`). The total triangle count over every primitive instance must not exceed
 /// `limits.max_triangles`, and the total vertex count not three times that; both are checked
-/// before any buffer is decoded.
+/// before any buffer is decoded. Every used image must fit the map limits on its own (as
+/// [`crate::decode::image::decode_image`] checks), and all of them together must fit
+/// [`IMAGE_BUDGET_FACTOR`] × `limits.max_map_bytes` decoded (16 bytes per texel, level 0); both
+/// are checked from the image headers before any image is decoded.
 ///
 /// # Errors
 ///
 /// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFormat`]: the bytes are neither GLB
-///   nor JSON, a GLB version other than 2, a sparse accessor, or an unsupported required
-///   extension.
+///   nor JSON, a GLB version other than 2, a sparse accessor, an unsupported required
+///   extension, or an image that is not PNG or JPEG (the error's name names the image).
 /// * [`Error::Decode`] with [`DecodeErrorKind::Malformed`]: anything inconsistent (truncated
 ///   GLB, invalid JSON or glTF, a forbidden or badly encoded URI, a range past its buffer, an
-///   attribute of the wrong type, an index out of range, a bad hierarchy), naming what is wrong.
-/// * [`Error::MissingAsset`]: a buffer URI names an upload that was not supplied; the pointer
-///   is the glTF field, `/buffers/{i}/uri`.
-/// * [`Error::Limit`]: too many triangles (`what` = "triangles in glTF") or vertices
-///   ("vertices in glTF"), with an empty pointer for the caller to fill in.
-pub fn import(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) -> Result<Vec<GltfPrimitive>> {
+///   attribute of the wrong type, an index out of range, a bad hierarchy, a corrupt image),
+///   naming what is wrong; an index out of range names its JSON pointer.
+/// * [`Error::Decode`] with [`DecodeErrorKind::TooLarge`]: one image is over the map limits
+///   (`limits.max_map_side`, `limits.max_map_bytes`); the error's name names the image.
+/// * [`Error::MissingAsset`]: a buffer or image URI names an upload that was not supplied; the
+///   pointer is the glTF field, `/buffers/{i}/uri` or `/images/{i}/uri`.
+/// * [`Error::Limit`]: too many triangles (`what` = "triangles in glTF"), vertices
+///   ("vertices in glTF") or decoded image bytes ("decoded image bytes in glTF"), with an empty
+///   pointer for the caller to fill in.
+pub fn import_model(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) -> Result<GltfModel> {
     let (json_bytes, bin) = split(name, bytes)?;
     let root = parse_json(name, json_bytes)?;
     let importer = Importer { name, root: &root, buffers: Vec::new() };
@@ -169,21 +230,35 @@ pub fn import(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) -> Res
 
     let buffers = resolve_buffers(name, &root, bin, assets)?;
     let importer = Importer { buffers, ..importer };
+    let mut uses = images::ImageUses::default();
     let mut decoded: Vec<Option<Vec<(Mesh, GltfMaterial)>>> = vec![None; root.meshes.len()];
-    let mut out = Vec::new();
+    let mut primitives = Vec::new();
     for (mesh, transform) in instances {
         let Some(slot) = decoded.get_mut(mesh) else {
             return Err(importer.malformed(format!("mesh {mesh} does not exist")));
         };
-        let primitives = match slot {
+        let meshes = match slot {
             Some(p) => p,
-            None => slot.insert(importer.mesh(mesh)?),
+            None => slot.insert(importer.mesh(mesh, &mut uses)?),
         };
-        for (mesh, material) in primitives.iter() {
-            out.push(GltfPrimitive { mesh: mesh.clone(), transform, material: material.clone() });
+        for (mesh, material) in meshes.iter() {
+            primitives.push(GltfPrimitive { mesh: mesh.clone(), transform, material: material.clone() });
         }
     }
-    Ok(out)
+    let images = importer.decode_images(&uses, assets, limits)?;
+    Ok(GltfModel { primitives, images })
+}
+
+/// Imports the primitives of a glTF 2.0 model: [`import_model`] without the images.
+///
+/// The images are still resolved, checked and decoded (a broken image is an error here too);
+/// call [`import_model`] to keep them.
+///
+/// # Errors
+///
+/// Those of [`import_model`].
+pub fn import(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) -> Result<Vec<GltfPrimitive>> {
+    Ok(import_model(name, bytes, assets, limits)?.primitives)
 }
 
 // ------------------------------------------------------------------------------------ framing
@@ -308,6 +383,9 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
             }
         }
     }
+    // Texture, sampler, image and image-view indices, so that their errors name a JSON pointer
+    // (the validator below would catch them too, in its own path syntax).
+    material::check_indices(name, &root)?;
     let document = gltf::Document::from_json(root).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let mut message = String::from("invalid glTF:");
@@ -352,7 +430,7 @@ fn resolve_buffers<'a>(
     let mut out = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
         let data: Cow<'a, [u8]> = match (&buffer.uri, bin) {
-            (Some(uri), _) => resolve_uri(name, i, uri, assets)?,
+            (Some(uri), _) => resolve_uri(name, UriOwner::Buffer(i), uri, assets)?,
             (None, Some(bin)) if i == 0 => Cow::Borrowed(bin),
             (None, _) => {
                 return Err(malformed(
@@ -383,10 +461,65 @@ fn resolve_buffers<'a>(
     Ok(out)
 }
 
-/// Resolves buffer `i`'s URI: a base64 `data:` URI, or the relative name of an upload.
-fn resolve_uri<'a>(name: &str, i: usize, uri: &str, assets: &'a Assets) -> Result<Cow<'a, [u8]>> {
-    let bad = |why: &str| malformed(name, format!("buffer {i} uri {}: {why}", show_uri(uri)));
-    if uri.len() >= 5 && uri.get(..5).is_some_and(|s| s.eq_ignore_ascii_case("data:")) {
+/// What a URI belongs to, for messages, pointers and the data URI media types it accepts.
+#[derive(Debug, Clone, Copy)]
+enum UriOwner {
+    /// `buffers[i]`.
+    Buffer(usize),
+    /// `images[i]`.
+    Image(usize),
+}
+
+impl UriOwner {
+    /// The JSON pointer of the URI field.
+    fn pointer(self) -> String {
+        match self {
+            UriOwner::Buffer(i) => format!("/buffers/{i}/uri"),
+            UriOwner::Image(i) => format!("/images/{i}/uri"),
+        }
+    }
+
+    /// Checks that a data URI of this (lower-case) media type may hold this owner's bytes.
+    fn accepts(self, media_type: &str) -> std::result::Result<(), &'static str> {
+        match self {
+            UriOwner::Buffer(_) => {
+                if matches!(media_type, "application/octet-stream" | "application/gltf-buffer" | "") {
+                    Ok(())
+                } else {
+                    Err("a buffer data URI must be application/octet-stream or application/gltf-buffer")
+                }
+            }
+            // The format is sniffed from the bytes anyway; octet-stream is a common exporter
+            // fallback.
+            UriOwner::Image(_) => {
+                if matches!(media_type, "image/png" | "image/jpeg" | "application/octet-stream" | "") {
+                    Ok(())
+                } else {
+                    Err("an image data URI must be image/png, image/jpeg or application/octet-stream")
+                }
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for UriOwner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UriOwner::Buffer(i) => write!(f, "buffer {i}"),
+            UriOwner::Image(i) => write!(f, "image {i}"),
+        }
+    }
+}
+
+/// Whether `uri` is a `data:` URI (the scheme is case-insensitive).
+fn is_data_uri(uri: &str) -> bool {
+    uri.get(..5).is_some_and(|s| s.eq_ignore_ascii_case("data:"))
+}
+
+/// Resolves a buffer's or image's URI: a base64 `data:` URI, or the relative name of an upload.
+fn resolve_uri<'a>(name: &str, owner: UriOwner, uri: &str, assets: &'a Assets) -> Result<Cow<'a, [u8]>> {
+    let bad = |why: &str| malformed(name, format!("{owner} uri {}: {why}", show_uri(uri)));
+    if is_data_uri(uri) {
         let rest = uri.get(5..).unwrap_or("");
         let Some((meta, payload)) = rest.split_once(',') else {
             return Err(bad("a data URI needs a ',' before its data"));
@@ -395,9 +528,7 @@ fn resolve_uri<'a>(name: &str, i: usize, uri: &str, assets: &'a Assets) -> Resul
         let Some(media_type) = meta.strip_suffix(";base64") else {
             return Err(bad("only base64 data URIs are supported"));
         };
-        if !matches!(media_type, "application/octet-stream" | "application/gltf-buffer" | "") {
-            return Err(bad("a buffer data URI must be application/octet-stream or application/gltf-buffer"));
-        }
+        owner.accepts(media_type).map_err(bad)?;
         let engine = base64::engine::GeneralPurpose::new(
             &base64::alphabet::STANDARD,
             base64::engine::GeneralPurposeConfig::new()
@@ -408,7 +539,7 @@ fn resolve_uri<'a>(name: &str, i: usize, uri: &str, assets: &'a Assets) -> Resul
     let asset = relative_asset_name(uri).map_err(bad)?;
     match assets.get(&asset) {
         Some(bytes) => Ok(Cow::Borrowed(bytes)),
-        None => Err(Error::MissingAsset { name: asset, pointer: format!("/buffers/{i}/uri") }),
+        None => Err(Error::MissingAsset { name: asset, pointer: owner.pointer() }),
     }
 }
 
@@ -438,7 +569,7 @@ fn relative_asset_name(uri: &str) -> std::result::Result<String, &'static str> {
     }
     check(uri)?;
     if uri.contains(['?', '#']) {
-        return Err("queries and fragments are not allowed in buffer URIs");
+        return Err("queries and fragments are not allowed in glTF URIs");
     }
     let bytes = uri.as_bytes();
     for (at, _) in uri.match_indices('%') {
@@ -671,6 +802,37 @@ impl<'a> Importer<'a> {
 
     // -------------------------------------------------------------------------------- decoding
 
+    /// Buffer view `view_index` and its bytes, after checking its range against its buffer;
+    /// `what` (e.g. "POSITION accessor 3") names who asks, in errors.
+    fn view(&self, view_index: usize, what: &str) -> Result<(&'a json::buffer::View, &[u8])> {
+        let view = self
+            .root
+            .buffer_views
+            .get(view_index)
+            .ok_or_else(|| self.malformed(format!("{what}: bufferView {view_index} does not exist")))?;
+        let buffer_index = view.buffer.value();
+        let buffer = self.buffers.get(buffer_index).ok_or_else(|| {
+            self.malformed(format!("bufferView {view_index}: buffer {buffer_index} does not exist"))
+        })?;
+        let view_offset = view.byte_offset.map_or(0, |o| o.0);
+        let view_length = view.byte_length.0;
+        let data = view_offset
+            .checked_add(view_length)
+            .and_then(|end| {
+                let (start, end) = (usize::try_from(view_offset).ok()?, usize::try_from(end).ok()?);
+                buffer.get(start..end)
+            })
+            .ok_or_else(|| {
+                self.malformed(format!(
+                    "{what}: bufferView {view_index} (bytes {view_offset}..{}) runs past the end \
+                     of buffer {buffer_index} ({} bytes)",
+                    view_offset.saturating_add(view_length),
+                    buffer.len()
+                ))
+            })?;
+        Ok((view, data))
+    }
+
     /// Checks accessor `index`'s ranges and gives a window on its bytes.
     fn accessor(&self, index: usize, role: &str) -> Result<AccessorData<'_>> {
         let acc = self.accessor_json(index, role)?;
@@ -689,31 +851,7 @@ impl<'a> Importer<'a> {
         let Some(view_index) = acc.buffer_view.map(|v| v.value()) else {
             return Err(self.malformed(format!("{what} has no bufferView")));
         };
-        let view = self
-            .root
-            .buffer_views
-            .get(view_index)
-            .ok_or_else(|| self.malformed(format!("{what}: bufferView {view_index} does not exist")))?;
-        let buffer_index = view.buffer.value();
-        let buffer = self.buffers.get(buffer_index).ok_or_else(|| {
-            self.malformed(format!("bufferView {view_index}: buffer {buffer_index} does not exist"))
-        })?;
-        let view_offset = view.byte_offset.map_or(0, |o| o.0);
-        let view_length = view.byte_length.0;
-        let view_data = view_offset
-            .checked_add(view_length)
-            .and_then(|end| {
-                let (start, end) = (usize::try_from(view_offset).ok()?, usize::try_from(end).ok()?);
-                buffer.get(start..end)
-            })
-            .ok_or_else(|| {
-                self.malformed(format!(
-                    "bufferView {view_index} (bytes {view_offset}..{}) runs past the end of \
-                     buffer {buffer_index} ({} bytes)",
-                    view_offset.saturating_add(view_length),
-                    buffer.len()
-                ))
-            })?;
+        let (view, view_data) = self.view(view_index, &what)?;
 
         let element = component.size() * ty.multiplicity();
         let stride = view.byte_stride.map_or(element, |s| s.0);
@@ -814,8 +952,9 @@ impl<'a> Importer<'a> {
         Ok(out)
     }
 
-    /// Decodes every drawn primitive of `mesh` with its material.
-    fn mesh(&self, mesh: usize) -> Result<Vec<(Mesh, GltfMaterial)>> {
+    /// Decodes every drawn primitive of `mesh` with its material, noting the images the
+    /// materials use in `uses`.
+    fn mesh(&self, mesh: usize, uses: &mut images::ImageUses) -> Result<Vec<(Mesh, GltfMaterial)>> {
         let mut out = Vec::new();
         for (p, prim) in self.mesh_json(mesh)?.primitives.iter().enumerate() {
             let mode = self.mode(mesh, p, prim)?;
@@ -829,7 +968,7 @@ impl<'a> Importer<'a> {
                 other => other,
             })?;
             if let Some(decoded) = decoded {
-                out.push((decoded, self.material(prim)?));
+                out.push((decoded, self.material(prim, uses)?));
             }
         }
         Ok(out)
@@ -914,27 +1053,6 @@ impl<'a> Importer<'a> {
         }
         mesh.check().map_err(|m| self.malformed(m))?;
         Ok(Some(mesh))
-    }
-
-    fn material(&self, prim: &json::mesh::Primitive) -> Result<GltfMaterial> {
-        let Some(index) = prim.material.map(|m| m.value()) else {
-            return Ok(GltfMaterial::default());
-        };
-        let m = self
-            .root
-            .materials
-            .get(index)
-            .ok_or_else(|| self.malformed(format!("material {index} does not exist")))?;
-        let base_color = Vec4::from_array(m.pbr_metallic_roughness.base_color_factor.0);
-        if !base_color.is_finite() {
-            return Err(self.malformed(format!("material {index}'s baseColorFactor is not finite")));
-        }
-        Ok(GltfMaterial {
-            base_color,
-            unlit: m.extensions.as_ref().is_some_and(|e| e.unlit.is_some()),
-            double_sided: m.double_sided,
-            name: m.name.clone(),
-        })
     }
 }
 
