@@ -121,7 +121,23 @@ impl MapTable<'_> {
         let k = match self.index.get(&key) {
             Some(&k) => k,
             None => {
-                let texture = if let Some(def) = self.scene.maps.get(&t.map) {
+                let texture = if let Some(scene::MapDef::Levels(files)) = self.scene.maps.get(&t.map) {
+                    let mut levels = Vec::with_capacity(files.len());
+                    for file in files {
+                        let bytes = self.assets.get(file).ok_or_else(|| Error::MissingAsset {
+                            name: file.clone(),
+                            pointer: format!("/maps/{}/levels", t.map),
+                        })?;
+                        let decoded = decode_image(file, bytes, usage, self.limits)?;
+                        levels.extend(decoded.levels.into_iter().take(1));
+                    }
+                    Texture::from_levels(levels).map_err(|e| match e {
+                        Error::Decode { kind, message, .. } => {
+                            Error::Decode { name: format!("mip chain `{}`", t.map), kind, message }
+                        }
+                        e => e,
+                    })?
+                } else if let Some(def) = self.scene.maps.get(&t.map) {
                     procedural::generate(def, usage)
                 } else {
                     let bytes = self

@@ -19,15 +19,21 @@ pub enum MapDef {
     Gradient(GradientMap),
     /// Fractal value noise.
     Noise(NoiseMap),
+    /// An uploaded mip chain, `{ "levels": ["wall.png", "wall_1.png", ...] }`: level 0 first,
+    /// then each level exactly `max(1, ⌊side / 2⌋)` of the one before, as uploaded files (PNG,
+    /// JPEG or EXR, decoded like any map). The chain may stop before 1×1. Used instead of the
+    /// box-filtered chain the renderer would build.
+    Levels(Vec<String>),
 }
 
 impl MapDef {
-    /// The map's side in texels.
+    /// The map's side in texels (0 for uploaded levels: known only once decoded).
     pub fn size(&self) -> u32 {
         match self {
             MapDef::Checker(m) => m.size,
             MapDef::Gradient(m) => m.size,
             MapDef::Noise(m) => m.size,
+            MapDef::Levels(_) => 0,
         }
     }
 }

@@ -69,6 +69,19 @@ impl Scene {
                 }
             }
         }
+        // A material's map may be an uploaded chain: its files are used too.
+        let chains: Vec<(String, String)> = out
+            .iter()
+            .filter_map(|(name, _)| match self.maps.get(name) {
+                Some(super::material::MapDef::Levels(files)) => Some((name.clone(), files.clone())),
+                _ => None,
+            })
+            .flat_map(|(name, files)| {
+                let p = join(&join("/maps", &name), "levels");
+                files.into_iter().enumerate().map(move |(i, f)| (f, join(&p, i)))
+            })
+            .collect();
+        out.extend(chains);
         out
     }
 

@@ -32,6 +32,8 @@ pub const MAX_DISPLACEMENT_LEVEL: u32 = 8;
 pub const MAX_PCF: u32 = 15;
 /// Most noise octaves.
 pub const MAX_OCTAVES: u32 = 16;
+/// Most files in an uploaded mip chain (`maps.*.levels`): 16 levels reach 1×1 from 32768².
+pub const MAX_MIP_LEVELS: usize = 16;
 
 /// Every problem with `scene` under `limits`, in document order; empty when it is valid.
 pub fn validate(scene: &Scene, limits: &Limits) -> Vec<Error> {

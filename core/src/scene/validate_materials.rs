@@ -1,10 +1,10 @@
 //! Validation of the named things: procedural `maps` and `materials` (see `validate.rs`).
 
-use super::check::Check;
+use super::check::{Check, check_asset_name};
 use super::material::{MapDef, Material, ReflectionSource};
 use super::pointer::join;
 use super::types::Scene;
-use super::validate::{MAX_DISPLACEMENT_LEVEL, MAX_OCTAVES};
+use super::validate::{MAX_DISPLACEMENT_LEVEL, MAX_MIP_LEVELS, MAX_OCTAVES};
 
 impl Check<'_> {
     pub(super) fn map(&mut self, p: &str, name: &str, map: &MapDef) {
@@ -15,8 +15,20 @@ impl Check<'_> {
             MapDef::Checker(_) => "checker",
             MapDef::Gradient(_) => "gradient",
             MapDef::Noise(_) => "noise",
+            MapDef::Levels(_) => "levels",
         };
         let p = &join(p, kind);
+        if let MapDef::Levels(files) = map {
+            let rule = format!("from 1 to {MAX_MIP_LEVELS} file names");
+            let n = files.len() as u64;
+            self.int(p, n, (1..=MAX_MIP_LEVELS as u64).contains(&n), &rule);
+            for (i, file) in files.iter().enumerate() {
+                if let Err(why) = check_asset_name(file) {
+                    self.scene(&join(p, i), format!("`{file}` is not a usable file name ({why})"));
+                }
+            }
+            return;
+        }
         self.size(&join(p, "size"), map.size(), "map side", self.limits.max_map_side);
         match map {
             MapDef::Checker(m) => {
@@ -41,6 +53,7 @@ impl Check<'_> {
                 self.colour(&join(p, "low"), &m.low);
                 self.colour(&join(p, "high"), &m.high);
             }
+            MapDef::Levels(_) => {}
         }
     }
 

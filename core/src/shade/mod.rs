@@ -104,6 +104,8 @@ pub struct ShadeScratch {
     slot: Vec<u32>,
     ids: Vec<u32>,
     setups: Vec<(u32, [u32; 3], TriSetup)>,
+    tris: Vec<(u32, [u32; 3])>,
+    clips: Vec<[Vec4; 3]>,
 }
 
 impl<'a> ShadeContext<'a> {
@@ -127,7 +129,7 @@ impl<'a> ShadeContext<'a> {
             return;
         }
         // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
-        let ShadeScratch { slot, ids, setups } = scratch;
+        let ShadeScratch { slot, ids, setups, tris, clips } = scratch;
         slot.clear();
         ids.clear();
         // A run continues to the right, or straight down from the row above.
@@ -148,8 +150,11 @@ impl<'a> ShadeContext<'a> {
             };
             slot.push(s);
         }
-        // 2. One setup per run.
+        // 2. One setup per run. Gathering the indices, then the vertices, then setting up, each
+        // in a loop of its own, keeps the (cache-missing) loads independent of the setups' long
+        // dependent chains, so many of them are in flight at once.
         setups.clear();
+        tris.clear();
         let mut sk = 0usize;
         let mut s_lo = self.surfaces[0].first_id;
         let mut s_hi = self.surfaces.get(1).map_or(u32::MAX, |s| s.first_id);
@@ -159,14 +164,16 @@ impl<'a> ShadeContext<'a> {
                 s_lo = self.surfaces[sk].first_id;
                 s_hi = self.surfaces.get(sk + 1).map_or(u32::MAX, |s| s.first_id);
             }
-            let surface = &self.surfaces[sk];
             let t = (id - s_lo) as usize;
-            let ix = &surface.mesh.indices[3 * t..3 * t + 3];
-            let idx = [ix[0], ix[1], ix[2]];
-            let c =
-                [surface.clip[idx[0] as usize], surface.clip[idx[1] as usize], surface.clip[idx[2] as usize]];
-            setups.push((sk as u32, idx, TriSetup::new(c)));
+            let ix = &self.surfaces[sk].mesh.indices[3 * t..3 * t + 3];
+            tris.push((sk as u32, [ix[0], ix[1], ix[2]]));
         }
+        clips.clear();
+        clips.extend(tris.iter().map(|&(sk, idx)| {
+            let clip = self.surfaces[sk as usize].clip;
+            [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
+        }));
+        setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| (sk, idx, TriSetup::new(c))));
         // 3. Shade.
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         for j in 0..r.h {

@@ -33,6 +33,8 @@ pub fn generate(def: &MapDef, usage: Usage) -> Texture {
         MapDef::Checker(m) => checker(m),
         MapDef::Gradient(m) => gradient(m),
         MapDef::Noise(m) => noise(m),
+        // Not procedural: uploaded chains are decoded by the renderer's setup, never generated.
+        MapDef::Levels(_) => Level::filled(1, 1, [0.0; 4]),
     };
     Texture::from_level(level)
 }
