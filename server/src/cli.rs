@@ -18,7 +18,10 @@ use crate::timings::Timings;
 pub const DEFAULT_SCENE: &str = include_str!("../../fixtures/default/scene.json");
 
 /// The maps and models the default scene names, embedded with it.
-pub const DEFAULT_ASSETS: &[(&str, &[u8])] = &[("Duck.glb", include_bytes!("../../fixtures/gltf/Duck.glb"))];
+pub const DEFAULT_ASSETS: &[(&str, &[u8])] = &[
+    ("Duck.glb", include_bytes!("../../fixtures/gltf/Duck.glb")),
+    ("badge.png", include_bytes!("../../fixtures/default/badge.png")),
+];
 
 /// The default scene's assets.
 pub fn default_assets() -> tessel_core::Assets {

@@ -276,6 +276,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         layers: vec![LayerPlan { name: "main".into(), objects: (0..n).collect() }],
         maps: Vec::new(),
         map_names: Vec::new(),
+        composite: None,
     }
 }
 

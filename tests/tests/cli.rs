@@ -48,14 +48,19 @@ fn renders_the_default_scene_with_outputs_and_timings() {
     colours.sort();
     colours.dedup();
     assert!(colours.len() > 1000, "{} colours", colours.len());
-    assert!(out.join("layer_main.png").is_file());
-    assert!(out.join("depth_main.exr").is_file());
+    // The default scene is composited from two layers and an uploaded image: both layers are
+    // outputs, with their depth.
+    for layer in ["front", "back"] {
+        assert!(out.join(format!("layer_{layer}.png")).is_file(), "{layer}");
+        assert!(out.join(format!("depth_{layer}.exr")).is_file(), "{layer}");
+    }
     let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&timings).unwrap()).unwrap();
     assert_eq!(t["frames_ms"].as_array().unwrap().len(), 2);
     for key in ["median_ms", "min_ms", "max_ms"] {
         assert!(t[key].as_f64().unwrap() > 0.0, "{key}");
     }
-    assert!(t["passes_ms"]["main"].as_f64().unwrap() > 0.0);
+    assert!(t["passes_ms"]["front"].as_f64().unwrap() > 0.0);
+    assert!(t["passes_ms"]["back"].as_f64().unwrap() > 0.0);
     assert!(t["passes_ms"]["composite"].as_f64().is_some());
     assert_eq!(t["stats"]["width"], 960);
     assert!(t["stats"]["triangles_in"].as_u64().unwrap() > 10_000);

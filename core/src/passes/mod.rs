@@ -10,6 +10,7 @@
 //! Passes that later work adds (shadow maps, dynamic cube maps) are further entries of the
 //! same plan, run before the passes that read them; each reports its own timing.
 
+pub mod composite;
 pub mod frame;
 pub mod layer;
 pub mod prepare;
@@ -57,19 +58,46 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         ..Default::default()
     };
     // A lone layer that is not an output goes over the background as it is written.
-    let fused = !outputs.layers && p.layers.len() == 1;
+    let fused = !outputs.layers && p.layers.len() == 1 && p.composite.is_none();
     let target = layer::LayerTarget { over: fused.then_some(p.background), depth: outputs.layers };
-    for plan in &p.layers {
-        let t = Instant::now();
-        let (image, rs) = layer::render_layer(p, plan, target, cancel)?;
-        passes.push(PassTiming::since(plan.name.clone(), t));
+    // Layers do not depend on each other: they render in parallel (each deterministic, so the
+    // frame is too), each pass timed on its own.
+    let rendered: Vec<_> = p
+        .layers
+        .par_iter()
+        .map(|plan| {
+            let t = Instant::now();
+            let r = layer::render_layer(p, plan, target, cancel);
+            r.map(|(image, rs)| (image, rs, PassTiming::since(plan.name.clone(), t)))
+        })
+        .collect();
+    for r in rendered {
+        let (image, rs, timing) = r?;
+        passes.push(timing);
         stats.triangles_in += rs.triangles_in;
         stats.triangles_rasterized += rs.triangles_rasterized;
         stats.triangles_clipped += rs.triangles_clipped;
         layers.push(image);
-        cancel.check()?;
     }
+    cancel.check()?;
     let t = Instant::now();
+    if let Some(plan) = &p.composite {
+        let colours: Vec<&RgbaImage> = layers.iter().map(|l| &l.color).collect();
+        let w = p.width as usize;
+        let mut pixels = vec![[0.0f32; 4]; w * p.height as usize];
+        pixels.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, row)| {
+            for (x, c) in row.iter_mut().enumerate() {
+                let k = y * w + x;
+                *c = Operator::Over.pixel(plan.pixel(&colours, x as u32, y as u32, k), p.background);
+            }
+        });
+        passes.push(PassTiming::since("composite".into(), t));
+        let image = RgbaImage { width: p.width, height: p.height, pixels };
+        if !outputs.layers {
+            layers.clear();
+        }
+        return Ok(Frame { image, layers, passes, stats });
+    }
     // Layers stack in the order listed: the first at the bottom, each next one over it;
     // the stack goes over the background.
     let stack = |k: usize, bottom: [f32; 4], rest: &[LayerImage]| {

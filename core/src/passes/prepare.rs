@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use glam::{DMat4, Mat3, Mat4, Vec3};
 
+use super::composite::{self, CompositePlan};
 use crate::assets::Assets;
 use crate::decode::gltf::{self, AlphaMode, GltfMaterial};
 use crate::decode::image::decode_image;
@@ -83,6 +84,8 @@ pub struct Prepared {
     pub maps: Vec<Texture>,
     /// The name of each of [`Prepared::maps`].
     pub map_names: Vec<String>,
+    /// The scene's composite expression, resolved (else the layers stack with `over`).
+    pub composite: Option<CompositePlan>,
 }
 
 impl Prepared {
@@ -206,9 +209,13 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
     let mut maps =
         MapTable { scene, assets, limits, index: BTreeMap::new(), maps: Vec::new(), names: Vec::new() };
     let mut bound: BTreeMap<&str, Option<TextureBinding>> = BTreeMap::new();
+    // With a composite, only the layers it reads are rendered, so only their objects are built.
+    let all_layers = scene.layers();
+    let referenced = scene.composite.as_ref().map(|c| composite::referenced_layers(c, &all_layers));
+    let drawn = |o: &&scene::Object| referenced.as_ref().is_none_or(|r| r.contains(&o.layer.as_str()));
     for (name, m) in &scene.materials {
-        // Only materials some object uses read their maps.
-        if !scene.objects.iter().any(|o| o.material.as_deref() == Some(name.as_str())) {
+        // Only materials some drawn object uses read their maps.
+        if !scene.objects.iter().filter(drawn).any(|o| o.material.as_deref() == Some(name.as_str())) {
             continue;
         }
         let binding = match &m.texture {
@@ -224,6 +231,9 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
     let mut layers: Vec<LayerPlan> = Vec::new();
     let mut total = 0u64;
     for (i, obj) in scene.objects.iter().enumerate() {
+        if !drawn(&obj) {
+            continue;
+        }
         let pointer = format!("/objects/{i}");
         let model = obj.transform.matrix();
         let scene_material = obj.material.as_ref().and_then(|m| scene.materials.get(m));
@@ -317,9 +327,16 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
             }
         }
     }
-    if layers.is_empty() {
+    if layers.is_empty() && scene.composite.is_none() {
         layers.push(LayerPlan { name: "main".into(), objects: vec![] });
     }
+    let composite = match &scene.composite {
+        Some(root) => {
+            let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+            Some(composite::plan(root, &names, assets, limits, (img.width, img.height))?)
+        }
+        None => None,
+    };
     Ok(Prepared {
         width: img.width,
         height: img.height,
@@ -342,6 +359,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         layers,
         maps: maps.maps,
         map_names: maps.names,
+        composite,
     })
 }
 

@@ -301,7 +301,6 @@ fn unsupported_lists_the_examples_features() {
             "/materials/mirror/reflection",
             "/materials/orange/bump",
             "/materials/rock/displacement",
-            "/composite",
         ]
     );
     assert!(unsupported(&parse(br#"{ "objects": [ { "mesh": { "box": {} } } ] }"#).unwrap()).is_empty());

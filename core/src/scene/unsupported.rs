@@ -34,8 +34,5 @@ pub fn unsupported(scene: &Scene) -> Vec<Error> {
             flag(join(&p, "reflection"), "reflections");
         }
     }
-    if scene.composite.is_some() {
-        flag("/composite".into(), "composite expressions");
-    }
     out
 }

@@ -13,17 +13,19 @@
 //! * `anisotropic` — a footprint filter that is exact where it can be. The pixel's footprint is
 //!   the ellipse that the Jacobian `J = ∂(s,t)/∂(x,y)` (in level-0 texels) makes of the unit disc:
 //!   its semi-axes are the singular values `σ_max ≥ σ_min` of `J` and its major axis is the first
-//!   left singular vector. It takes `N = min(⌈σ_max/σ_min⌉, anisotropy)` probes at the centres of
+//!   left singular vector. It takes `N = min(⌈σ_max/(2σ_min)⌉, anisotropy)` probes at the centres of
 //!   `N` equal segments of the major axis (offsets `((k + ½)/N − ½)·σ_max`, the footprint's extent
 //!   being one pixel) and averages them with equal (box) weights. Each probe is an **area probe**
 //!   ([`area`], [`Texture::area_mip`]): the exact mean of the nearest-texel reconstruction over an
 //!   axis-aligned box the size of its `σ_max/N × σ_min` segment (sides `√((e_x·l)² + (e_y·σ_min)²)`,
 //!   its second moments), in the mip level where the box is one to two texels wide, blended with
-//!   the next. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
+//!   the next. A box may be twice as long as it is wide (3 × 2 texels), which is why half as many
+//!   probes as GL's suffice: on S1, ⌈ratio⌉ probes score 53.2 / 48.4 dB, ⌈ratio/2⌉ 52.9 / 44.7
+//!   and ⌈ratio/4⌉ 51.1 / 35.8, at about 1, 0.7 and 0.6 of the time. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
 //!   (S1 scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
 //!   where bilinear's tent blurs every texel edge by a texel; and the probes tile the footprint
 //!   rather than overlap. The ellipse, rather than GL's "longer of the two columns of `J`", keeps
-//!   the axis and the ratio right for rotated and sheared footprints. On S1 this scores 53 / 48 dB
+//!   the axis and the ratio right for rotated and sheared footprints. On S1 this scores 53 / 45 dB
 //!   (coarse / fine) where GL's scheme is modelled at 35.5 / 25.1 (BENCHMARKS.md).
 //!
 //! **Robustness:** a NaN coordinate samples at 0 (∞ too, except under `clamp`, where it is the
@@ -326,10 +328,10 @@ impl Texture {
         // σ_min = |det J| / σ_max, which does not cancel as `half_trace − disc` would.
         let s_min = (a * d - b * c).abs() / s_max;
         let ratio = s_max / s_min;
-        // A ratio at most 0.001 above an integer takes that many probes, so that rounding never
-        // doubles the work of an isotropic lookup.
+        // One probe per two units of ratio (each probe's box may be 2:1). A ratio at most 0.001
+        // above an even integer takes that many halves, so rounding never adds a probe.
         let n = if ratio.is_finite() {
-            (ratio - 1e-3).ceil().clamp(1.0, max_probes as f32) as u32
+            (ratio * 0.5 - 1e-3).ceil().clamp(1.0, max_probes as f32) as u32
         } else {
             max_probes
         };
