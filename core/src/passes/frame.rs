@@ -42,7 +42,8 @@ pub struct FrameStats {
     pub triangles_clipped: u64,
     /// Triangles made by tessellation.
     pub tessellated_triangles: u64,
-    /// Mip levels built in setup.
+    /// Mip levels built on demand so far for the prepared scene's maps (by this frame or an
+    /// earlier one: a chain is built once, by the first minified lookup).
     pub mip_levels_built: u64,
     /// Worker threads.
     pub threads: u32,

@@ -80,6 +80,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         layers.push(image);
     }
     cancel.check()?;
+    stats.mip_levels_built = p.maps.iter().map(|m| m.levels_built() as u64).sum();
     let t = Instant::now();
     if let Some(plan) = &p.composite {
         let colours: Vec<&RgbaImage> = layers.iter().map(|l| &l.color).collect();

@@ -141,6 +141,11 @@ impl Texture {
         self.built.get().is_some()
     }
 
+    /// How many mip levels have been built on demand so far.
+    pub fn levels_built(&self) -> usize {
+        self.built.get().map_or(0, Vec::len)
+    }
+
     /// How many levels lookups may use: the given ones, or the whole chain an on-demand texture
     /// will have (`1 + ⌊log2 max(w, h)⌋`), without building it.
     #[inline]

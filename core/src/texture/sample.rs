@@ -185,16 +185,22 @@ pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 
 #[inline(always)]
 fn overlap(c: f32, e: f32) -> (i64, [f32; 3]) {
     let e = e.clamp(0.0, 2.0);
-    let (lo, hi) = (c - 0.5 * e, c + 0.5 * e);
-    let i = floor(lo);
+    let ci = floor(c);
     if e <= 1e-6 {
-        return (floor(c) as i64, [1.0, 0.0, 0.0]);
+        return (ci as i64, [1.0, 0.0, 0.0]);
     }
-    let r = 1.0 / e;
-    let w0 = ((i + 1.0).min(hi) - lo) * r;
-    let w1 = ((i + 2.0).min(hi) - (i + 1.0)).max(0.0) * r;
-    let w2 = (hi - (i + 2.0)).max(0.0) * r;
-    (i as i64, [w0, w1, w2])
+    // In a frame local to the texel under `c`, so that a narrow box keeps its precision however
+    // large `c` is: the box starts at `lo` in [0, 1) of texel `base`.
+    let (mut lo, mut base) = (c - ci - 0.5 * e, ci);
+    if lo < 0.0 {
+        lo += 1.0;
+        base -= 1.0;
+    }
+    let hi = lo + e;
+    let w = [1f32.min(hi) - lo, (2f32.min(hi) - 1.0).max(0.0), (hi - 2.0).max(0.0)];
+    // Normalised by their sum, so the weights add up to 1 to rounding whatever `e`'s rounding.
+    let r = 1.0 / (w[0] + w[1] + w[2]);
+    (base as i64, w.map(|v| v * r))
 }
 
 /// The exact mean of one level's nearest-texel reconstruction over an axis-aligned box of
