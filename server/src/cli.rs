@@ -83,6 +83,25 @@ enum Command {
     Schema,
     /// Print the embedded default scene.
     DefaultScene,
+    /// Serve the HTTP render service (CONTRACT.md) until ctrl-c.
+    Serve {
+        /// Address to listen on.
+        #[arg(long, env = "TESSEL_ADDR", default_value = "127.0.0.1:8080")]
+        addr: std::net::SocketAddr,
+        /// Renders waiting beyond the running ones before the service answers 429.
+        #[arg(long, env = "TESSEL_QUEUE", default_value_t = 16)]
+        queue: usize,
+    },
+}
+
+fn run_serve(addr: std::net::SocketAddr, queue: usize) -> Result<(), Fail> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let state = crate::http::AppState::new(tessel_core::Limits::default(), workers, queue);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| Fail(70, format!("cannot start the runtime: {e}")))?;
+    rt.block_on(crate::http::serve(addr, state)).map_err(|e| Fail(1, format!("cannot serve on {addr}: {e}")))
 }
 
 /// A failure with its exit code.
@@ -144,6 +163,7 @@ where
             print!("{DEFAULT_SCENE}");
             Ok(())
         }
+        Some(Command::Serve { addr, queue }) => run_serve(addr, queue),
     };
     match result {
         Ok(()) => 0,

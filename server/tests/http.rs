@@ -1,0 +1,252 @@
+//! The HTTP service in-process (tower `oneshot`): routes, problem documents, status codes.
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use http_body_util::BodyExt;
+use tessel_core::Limits;
+use tessel_server::http::{AppState, app};
+use tower::ServiceExt;
+
+fn state() -> AppState {
+    AppState::new(Limits::default(), 2, 4)
+}
+
+async fn send(state: AppState, req: Request<Body>) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+    let resp = app(state).oneshot(req).await.expect("the router answers");
+    let (parts, body) = resp.into_parts();
+    let bytes = body.collect().await.expect("body").to_bytes().to_vec();
+    (parts.status, parts.headers, bytes)
+}
+
+fn post_json(route: &str, body: &str) -> Request<Body> {
+    Request::post(route)
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Body::from(body.to_owned()))
+        .unwrap()
+}
+
+/// A multipart body with the given (name, bytes) parts.
+fn multipart(parts: &[(&str, &[u8])]) -> (String, Vec<u8>) {
+    let boundary = "tessel-test-boundary-7f3a";
+    let mut body = Vec::new();
+    for (name, bytes) in parts {
+        body.extend_from_slice(format!("--{boundary}\r\n").as_bytes());
+        body.extend_from_slice(
+            format!("Content-Disposition: form-data; name=\"{name}\"; filename=\"{name}\"\r\n\r\n")
+                .as_bytes(),
+        );
+        body.extend_from_slice(bytes);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+const SMALL: &str = r#"{ "image": { "width": 32, "height": 24 },
+  "objects": [ { "mesh": { "sphere": { "radius": 1 } }, "transform": { "translate": [0, 0, -4] } } ] }"#;
+
+fn problem(bytes: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(bytes).expect("a problem document")
+}
+
+#[tokio::test]
+async fn health_default_scene_and_schema() {
+    let (s, _, b) = send(state(), Request::get("/healthz").body(Body::empty()).unwrap()).await;
+    assert_eq!((s, b.as_slice()), (StatusCode::OK, b"ok".as_slice()));
+    let (s, h, b) = send(state(), Request::get("/v1/scene/default").body(Body::empty()).unwrap()).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(h[header::CONTENT_TYPE], "application/json");
+    assert_eq!(b, tessel_server::cli::DEFAULT_SCENE.as_bytes());
+    let (s, _, b) = send(state(), Request::get("/v1/schema").body(Body::empty()).unwrap()).await;
+    assert_eq!(s, StatusCode::OK);
+    let schema: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    assert!(schema["properties"]["objects"].is_object());
+}
+
+#[tokio::test]
+async fn render_json_answers_a_png_with_server_timing() {
+    let (s, h, b) = send(state(), post_json("/v1/render", SMALL)).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    assert_eq!(h[header::CONTENT_TYPE], "image/png");
+    let timing = h["server-timing"].to_str().unwrap();
+    assert!(timing.contains("main;dur=") && timing.contains("composite;dur="), "{timing}");
+    let img = image::load_from_memory(&b).unwrap();
+    assert_eq!((img.width(), img.height()), (32, 24));
+}
+
+#[tokio::test]
+async fn the_default_scene_renders_over_http_like_the_command_line() {
+    let scene = tessel_server::cli::DEFAULT_SCENE;
+    let req = Request::post("/v1/render")
+        .header(header::CONTENT_TYPE, "application/json")
+        .header(header::ACCEPT, "application/json")
+        .body(Body::from(scene))
+        .unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(doc["final"]["width"], 960);
+    assert!(doc["layers"]["front"]["png_base64"].is_string() && doc["layers"]["back"].is_object());
+    assert!(doc["timings"]["passes_ms"]["composite"].is_number());
+    assert_eq!(doc["warnings"], serde_json::json!([]));
+    // The same pixels as rendering in-process (what `tessel render` does).
+    use base64::Engine as _;
+    let png = base64::engine::general_purpose::STANDARD
+        .decode(doc["final"]["png_base64"].as_str().unwrap())
+        .unwrap();
+    let frame = tessel_core::render_scene(
+        scene.as_bytes(),
+        &tessel_server::cli::default_assets(),
+        &Limits::default(),
+        &tessel_core::Cancel::new(),
+    )
+    .unwrap();
+    let direct =
+        tessel_core::output::encode::png(&frame.image, tessel_core::output::encode::Encoding8::Srgb).unwrap();
+    let (a, b) = (
+        image::load_from_memory(&png).unwrap().to_rgba8(),
+        image::load_from_memory(&direct).unwrap().to_rgba8(),
+    );
+    assert!(a == b, "HTTP and in-process renders differ");
+}
+
+#[tokio::test]
+async fn multipart_uploads_are_used_and_unused_ones_warned() {
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::RgbImage::from_pixel(4, 4, image::Rgb([255, 0, 0]))
+        .write_to(&mut png, image::ImageFormat::Png)
+        .unwrap();
+    let scene = r#"{ "image": { "width": 16, "height": 16, "encoding": "linear" },
+      "camera": { "eye": [0, 0, 2], "target": [0, 0, 0] },
+      "materials": { "m": { "unlit": true, "texture": { "map": "red.png", "filter": "nearest" } } },
+      "objects": [ { "mesh": { "plane": { "size": [4, 4] } }, "transform": { "rotate_x": 90 }, "material": "m" } ] }"#;
+    let (ct, body) =
+        multipart(&[("scene", scene.as_bytes()), ("red.png", png.get_ref()), ("extra.png", png.get_ref())]);
+    let req = Request::post("/v1/render")
+        .header(header::CONTENT_TYPE, ct)
+        .header(header::ACCEPT, "application/json")
+        .body(Body::from(body))
+        .unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    let warnings = doc["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].as_str().unwrap().contains("extra.png"));
+    use base64::Engine as _;
+    let png = base64::engine::general_purpose::STANDARD
+        .decode(doc["final"]["png_base64"].as_str().unwrap())
+        .unwrap();
+    let img = image::load_from_memory(&png).unwrap().to_rgb8();
+    assert_eq!(img.get_pixel(8, 8).0, [255, 0, 0]);
+}
+
+#[tokio::test]
+async fn every_error_is_a_problem_document_with_its_status() {
+    let cases: Vec<(Request<Body>, StatusCode, Option<&str>)> = vec![
+        (post_json("/v1/render", "{ not json"), StatusCode::BAD_REQUEST, None),
+        (
+            post_json("/v1/render", r#"{ "objects": [], "frobnicate": 1 }"#),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some(""),
+        ),
+        (
+            post_json("/v1/render", r#"{ "image": { "width": 100000, "height": 100000 }, "objects": [] }"#),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("/image/width"),
+        ),
+        (
+            post_json(
+                "/v1/render",
+                r#"{ "materials": { "m": { "texture": { "map": "nope.png" } } },
+                     "objects": [ { "mesh": { "box": {} }, "material": "m" } ] }"#,
+            ),
+            StatusCode::NOT_FOUND,
+            Some("/materials/m/texture/map"),
+        ),
+        (
+            post_json("/v1/validate", r#"{ "camera": { "fov_y": 180 }, "objects": [] }"#),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("/camera/fov_y"),
+        ),
+    ];
+    for (req, status, pointer) in cases {
+        let (s, h, b) = send(state(), req).await;
+        assert_eq!(s, status, "{}", String::from_utf8_lossy(&b));
+        assert_eq!(h[header::CONTENT_TYPE], "application/problem+json");
+        let p = problem(&b);
+        assert_eq!(p["status"], status.as_u16());
+        assert!(p["detail"].as_str().is_some_and(|d| !d.is_empty()));
+        if let Some(ptr) = pointer.filter(|p| !p.is_empty()) {
+            assert_eq!(p["pointer"], ptr, "{p}");
+        }
+    }
+    // A multipart body without a scene part, and an upload of a format no decoder takes.
+    let (ct, body) = multipart(&[("x.png", b"hello")]);
+    let req = Request::post("/v1/render").header(header::CONTENT_TYPE, ct).body(Body::from(body)).unwrap();
+    assert_eq!(send(state(), req).await.0, StatusCode::BAD_REQUEST);
+    let scene = r#"{ "materials": { "m": { "texture": { "map": "x.png" } } },
+                     "objects": [ { "mesh": { "box": {} }, "material": "m" } ] }"#;
+    let (ct, body) = multipart(&[("scene", scene.as_bytes()), ("x.png", b"hello, not a png")]);
+    let req = Request::post("/v1/render").header(header::CONTENT_TYPE, ct).body(Body::from(body)).unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::UNSUPPORTED_MEDIA_TYPE, "{}", String::from_utf8_lossy(&b));
+    // Validate answers ok for a good scene.
+    let (s, _, b) = send(state(), post_json("/v1/validate", SMALL)).await;
+    assert_eq!((s, b.as_slice()), (StatusCode::OK, br#"{"ok":true}"#.as_slice()));
+}
+
+#[tokio::test]
+async fn a_render_over_its_time_budget_is_503() {
+    let limits = Limits { render_time: std::time::Duration::from_millis(1), ..Limits::default() };
+    let st = AppState::new(limits, 1, 1);
+    let scene = r#"{ "image": { "width": 1024, "height": 1024, "samples": 16 },
+      "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 512, "rings": 256 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
+    let (s, _, b) = send(st, post_json("/v1/render", scene)).await;
+    assert_eq!(s, StatusCode::SERVICE_UNAVAILABLE, "{}", String::from_utf8_lossy(&b));
+    assert_eq!(problem(&b)["status"], 503);
+}
+
+#[tokio::test]
+async fn a_full_queue_is_429_with_retry_after_at_once() {
+    // One worker and no queue: while one render runs, the next request is one too many.
+    let st = AppState::new(Limits::default(), 1, 0);
+    let held = st.clone();
+    // Occupy the one admission slot with a slow render, then ask again.
+    let slow = r#"{ "image": { "width": 2048, "height": 2048, "samples": 16 },
+      "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
+    let first = tokio::spawn(async move { send(held, post_json("/v1/render", slow)).await.0 });
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    let t = std::time::Instant::now();
+    let (s, h, b) = send(st, post_json("/v1/render", SMALL)).await;
+    assert_eq!(s, StatusCode::TOO_MANY_REQUESTS, "{}", String::from_utf8_lossy(&b));
+    assert!(t.elapsed() < std::time::Duration::from_millis(500), "429 must be immediate: {:?}", t.elapsed());
+    assert_eq!(h[header::RETRY_AFTER], "1");
+    assert_eq!(first.await.unwrap(), StatusCode::OK);
+}
+
+#[tokio::test]
+async fn a_client_that_disconnects_frees_its_worker() {
+    let st = AppState::new(Limits::default(), 1, 0);
+    let slow = r#"{ "image": { "width": 4096, "height": 4096, "samples": 16 },
+      "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
+    let held = st.clone();
+    let first = tokio::spawn(async move { send(held, post_json("/v1/render", slow)).await });
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    // While it renders, the one worker is taken.
+    assert_eq!(send(st.clone(), post_json("/v1/render", SMALL)).await.0, StatusCode::TOO_MANY_REQUESTS);
+    // The client goes away: its future is dropped, which cancels the render.
+    first.abort();
+    let t = std::time::Instant::now();
+    loop {
+        let (s, _, _) = send(st.clone(), post_json("/v1/render", SMALL)).await;
+        if s == StatusCode::OK {
+            break;
+        }
+        assert_eq!(s, StatusCode::TOO_MANY_REQUESTS);
+        assert!(t.elapsed() < std::time::Duration::from_secs(5), "the worker was not freed");
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    // Measured: a few ms to a few tens of ms (one tile's work, at most one pass's setup).
+    println!("worker freed {:?} after the disconnect", t.elapsed());
+}
