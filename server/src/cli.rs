@@ -143,7 +143,12 @@ where
         }
     };
     let result = match cli.command {
-        None => render_default(),
+        // The README's run command: render the default scene once (a picture on disk, and a
+        // check that rendering works here), then serve it.
+        None => render_default().and_then(|()| {
+            let addr = std::env::var("TESSEL_ADDR").ok().and_then(|a| a.parse().ok());
+            run_serve(addr.unwrap_or(std::net::SocketAddr::from(([127, 0, 0, 1], 8080))), 16)
+        }),
         Some(Command::Render { scene, maps, output, outputs, frames, warm, timings, threads }) => run_render(
             &scene,
             maps.as_deref(),

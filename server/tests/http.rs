@@ -50,6 +50,15 @@ fn problem(bytes: &[u8]) -> serde_json::Value {
 }
 
 #[tokio::test]
+async fn the_index_page_renders_the_default_scene_through_the_api() {
+    let (s, h, b) = send(state(), Request::get("/").body(Body::empty()).unwrap()).await;
+    assert_eq!(s, StatusCode::OK);
+    assert!(h[header::CONTENT_TYPE].to_str().unwrap().starts_with("text/html"));
+    let page = String::from_utf8(b).unwrap();
+    assert!(page.contains("/v1/scene/default") && page.contains("/v1/render"));
+}
+
+#[tokio::test]
 async fn health_default_scene_and_schema() {
     let (s, _, b) = send(state(), Request::get("/healthz").body(Body::empty()).unwrap()).await;
     assert_eq!((s, b.as_slice()), (StatusCode::OK, b"ok".as_slice()));

@@ -62,6 +62,7 @@ impl AppState {
 /// The service's routes.
 pub fn app(state: AppState) -> Router {
     Router::new()
+        .route("/", get(index))
         .route("/healthz", get(|| async { "ok" }))
         .route("/v1/scene/default", get(default_scene))
         .route("/v1/schema", get(schema))
@@ -84,6 +85,15 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
 
 fn json_response(body: Vec<u8>) -> Response {
     ([(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], body).into_response()
+}
+
+/// Until the egui preview exists: a page that renders the default scene through the API.
+async fn index() -> Response {
+    (
+        [(header::CONTENT_TYPE, HeaderValue::from_static("text/html; charset=utf-8"))],
+        include_str!("index.html"),
+    )
+        .into_response()
 }
 
 async fn default_scene() -> Response {
