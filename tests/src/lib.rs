@@ -2,4 +2,5 @@
 
 pub mod glb;
 pub mod harness;
+pub mod random;
 pub mod s1;

@@ -11,7 +11,8 @@ use tessel_core::composite::Operator;
 use tessel_core::image::RgbaImage;
 use tessel_core::output::encode::{Encoding8, png, png_bytes, to_rgba8};
 use tessel_core::{Assets, Cancel, Error, Frame, Limits, render_scene};
-use tiny_skia::{BlendMode, Color, Paint, Pixmap, PixmapPaint, PremultipliedColorU8, Rect, Transform};
+use tessel_tests::random::{Rng, random_pixmap};
+use tiny_skia::{BlendMode, Color, Paint, Pixmap, PixmapPaint, Rect, Transform};
 
 /// Every operator, its name in the F/G table and its tiny-skia blend mode.
 const OPERATORS: [(Operator, &str, BlendMode); 7] = [
@@ -39,48 +40,8 @@ fn table(name: &str, af: f32, ag: f32) -> (f32, f32) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Random pixels
+// Random pixels: tessel_tests::random
 // ---------------------------------------------------------------------------------------------
-
-/// SplitMix64: small, seedable, good enough for test inputs.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1), every value exact in f32.
-    fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u32 << 24) as f32
-    }
-    /// An alpha in [0, 1], exactly 0 and exactly 1 one time in 16 each.
-    fn alpha(&mut self) -> f32 {
-        match self.next() % 16 {
-            0 => 0.0,
-            1 => 1.0,
-            _ => self.unit(),
-        }
-    }
-    /// A premultiplied pixel: alpha in [0, 1], every colour channel at most alpha.
-    fn premul(&mut self) -> [f32; 4] {
-        let a = self.alpha();
-        [a * self.unit(), a * self.unit(), a * self.unit(), a]
-    }
-    /// A premultiplied 8-bit pixel (alpha 0 and 255 one time in 8 each).
-    fn premul8(&mut self) -> [u8; 4] {
-        let a = match self.next() % 8 {
-            0 => 0,
-            1 => 255,
-            _ => (self.next() % 256) as u8,
-        };
-        let mut c = || (self.next() % (u64::from(a) + 1)) as u8;
-        [c(), c(), c(), a]
-    }
-}
 
 fn max_abs_diff(a: [f32; 4], b: [f32; 4]) -> f32 {
     (0..4).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max)
@@ -156,15 +117,6 @@ fn the_operators_obey_their_algebra() {
         "algebra: over associativity max error {assoc:e}, |in + out − a| max {split:e}, \
          premultiplied-range excess max {range:e}"
     );
-}
-
-fn random_pixmap(rng: &mut Rng, w: u32, h: u32) -> Pixmap {
-    let mut p = Pixmap::new(w, h).expect("pixmap");
-    for px in p.pixels_mut() {
-        let [r, g, b, a] = rng.premul8();
-        *px = PremultipliedColorU8::from_rgba(r, g, b, a).expect("premultiplied");
-    }
-    p
 }
 
 /// Our operator on 8-bit premultiplied inputs taken as `v / 255`, rounded back: `round(255·c)`.

@@ -14,7 +14,8 @@ use std::time::{Duration, Instant};
 
 use tessel_core::composite::Operator;
 use tessel_core::image::RgbaImage;
-use tiny_skia::{BlendMode, Pixmap, PixmapPaint, PremultipliedColorU8, Transform};
+use tessel_tests::random::{Rng, random_pixmap};
+use tiny_skia::{BlendMode, Pixmap, PixmapPaint, Transform};
 
 const W: u32 = 1920;
 const H: u32 = 1080;
@@ -30,34 +31,6 @@ const OPERATORS: [(Operator, &str, BlendMode); 7] = [
     (Operator::Clear, "clear", BlendMode::Clear),
     (Operator::Set, "set", BlendMode::Source),
 ];
-
-/// SplitMix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-}
-
-/// Random premultiplied RGBA8 (alpha 0 and 255 one time in 8 each, else uniform).
-fn random_pixmap(rng: &mut Rng) -> Pixmap {
-    let mut p = Pixmap::new(W, H).expect("pixmap");
-    for px in p.pixels_mut() {
-        let a = match rng.next() % 8 {
-            0 => 0,
-            1 => 255,
-            _ => (rng.next() % 256) as u8,
-        };
-        let mut c = || (rng.next() % (u64::from(a) + 1)) as u8;
-        *px = PremultipliedColorU8::from_rgba(c(), c(), c(), a).expect("premultiplied");
-    }
-    p
-}
 
 /// The same pixels as f32, `v / 255`.
 fn to_float(p: &Pixmap) -> RgbaImage {
@@ -88,7 +61,7 @@ fn time<T>(state: &mut T, reset: impl Fn(&mut T), run: impl Fn(&mut T)) -> Durat
 
 fn main() {
     let mut rng = Rng(42);
-    let (src8, dst8) = (random_pixmap(&mut rng), random_pixmap(&mut rng));
+    let (src8, dst8) = (random_pixmap(&mut rng, W, H), random_pixmap(&mut rng, W, H));
     let (src, dst) = (to_float(&src8), to_float(&dst8));
     let mpix = f64::from(W * H) / 1e6;
     println!(
