@@ -115,6 +115,16 @@ struct MapTable<'s> {
 }
 
 impl MapTable<'_> {
+    /// Map `k` read through `sampler`: a mip-mapped filter lets its chain be built on demand.
+    fn binding(&mut self, k: u32, sampler: Sampler) -> TextureBinding {
+        if sampler.needs_mips()
+            && let Some(m) = self.maps.get_mut(k as usize)
+        {
+            m.mips_on_demand();
+        }
+        TextureBinding { map: k, sampler }
+    }
+
     /// The binding for a scene material's texture: the map's index (decoding or generating it
     /// the first time), and its sampler.
     fn bind(&mut self, t: &scene::TextureRef) -> Result<TextureBinding> {
@@ -156,10 +166,7 @@ impl MapTable<'_> {
                 k
             }
         };
-        if sampler.needs_mips() {
-            self.maps[k as usize].mips_on_demand();
-        }
-        Ok(TextureBinding { map: k, sampler })
+        Ok(self.binding(k, sampler))
     }
 }
 
@@ -274,11 +281,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
                                     wrap_v: t.wrap_t,
                                     anisotropy: Sampler::MAX_ANISOTROPY,
                                 };
-                                let map = first + t.image as u32;
-                                if sampler.needs_mips() {
-                                    maps.maps[map as usize].mips_on_demand();
-                                }
-                                TextureBinding { map, sampler }
+                                maps.binding(first + t.image as u32, sampler)
                             });
                             (Arc::new(p.mesh), p.material, p.transform, texture)
                         })

@@ -184,13 +184,20 @@ impl<'a> ShadeContext<'a> {
                 let Some((sk, idx, setup)) = setups.get(slot[k] as usize) else { continue };
                 let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
                 let idx = idx.map(|i| i as usize);
-                out[k] = self.shade_sample(&self.surfaces[*sk as usize], idx, setup, x, y);
+                out[k] = self.shade_sample(&self.surfaces[*sk as usize], idx, setup, [x, y], [sx, sy]);
             }
         }
     }
 
     #[inline]
-    fn shade_sample(&self, s: &Surface<'_>, idx: [usize; 3], setup: &TriSetup, x: f64, y: f64) -> [f32; 4] {
+    fn shade_sample(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        [x, y]: [f64; 2],
+        step: [f64; 2],
+    ) -> [f32; 4] {
         let mesh = s.mesh;
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
@@ -198,8 +205,7 @@ impl<'a> ShadeContext<'a> {
             None => setup.weights(self.mode, x, y),
             Some(t) => {
                 // One sample's footprint: the derivatives per NDC unit times the sample spacing
-                // (screen y runs down while NDC y runs up; the footprint does not mind the sign).
-                let step = [2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64];
+                // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
                 let g = setup.weights_with_derivatives(self.mode, x, y, step);
                 if !mesh.uvs.is_empty() {
                     let uv: Vec2 = lerp3(&mesh.uvs, idx, g.w);
