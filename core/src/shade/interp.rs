@@ -43,6 +43,50 @@ pub struct Gradient {
     pub dy: [f32; 3],
 }
 
+/// A two-component attribute (texture coordinates) of one triangle, interpolated
+/// perspective-correctly as the ratio of linear functions of the NDC point:
+/// `u = N_u·p / D·p`, `v = N_v·p / D·p` with `p = (x, y, 1)`, so that the value and its exact
+/// screen-space derivatives (`∂u/∂x = (N_u.x − u D.x) / D·p`) cost three dot products and one
+/// division per sample, with no per-sample weights or vertex reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane2 {
+    nu: DVec3,
+    nv: DVec3,
+    d: DVec3,
+}
+
+impl Plane2 {
+    /// The attribute with values `a` at the triangle's vertices, perspective-correct.
+    pub fn new(setup: &TriSetup, a: [glam::Vec2; 3]) -> Self {
+        let b = setup.numerators();
+        let (u, v) = (a.map(|a| a.x as f64), a.map(|a| a.y as f64));
+        Plane2 {
+            nu: b[0] * u[0] + b[1] * u[1] + b[2] * u[2],
+            nv: b[0] * v[0] + b[1] * v[1] + b[2] * v[2],
+            d: b[0] + b[1] + b[2],
+        }
+    }
+
+    /// The value at NDC (x, y) and its derivatives per NDC unit along x and y, or `None` where
+    /// the denominator vanishes (the horizon of the triangle's plane; callers fall back to the
+    /// weights, which handle it).
+    #[inline(always)]
+    pub fn at(&self, x: f64, y: f64) -> Option<(glam::Vec2, glam::Vec2, glam::Vec2)> {
+        let p = DVec3::new(x, y, 1.0);
+        let d = self.d.dot(p);
+        let r = 1.0 / d;
+        if !(r.is_finite() && d != 0.0) {
+            return None;
+        }
+        let (u, v) = (self.nu.dot(p) * r, self.nv.dot(p) * r);
+        let dx =
+            glam::Vec2::new(((self.nu.x - u * self.d.x) * r) as f32, ((self.nv.x - v * self.d.x) * r) as f32);
+        let dy =
+            glam::Vec2::new(((self.nu.y - u * self.d.y) * r) as f32, ((self.nv.y - v * self.d.y) * r) as f32);
+        Some((glam::Vec2::new(u as f32, v as f32), dx, dy))
+    }
+}
+
 /// Per-triangle setup for barycentrics.
 ///
 /// Two exact formulations, chosen per triangle: a triangle wholly in front of the eye and small
@@ -239,6 +283,23 @@ impl TriSetup {
         }
     }
 
+    /// The perspective weights' unnormalised numerators `b_i(x, y) = r_i · (x, y, 1)` as three
+    /// linear functions of the NDC point (`β_i = b_i / Σ b_j`), for either kind of setup.
+    fn numerators(&self) -> [DVec3; 3] {
+        match self.kind {
+            Kind::Small { p0, e1, e2, inv_area, q } => {
+                // l_1 = ((x − p0x) e2y − (y − p0y) e2x) / 2A, l_2 = ((y − p0y) e1x − (x − p0x) e1y) / 2A.
+                let ia = inv_area as f64;
+                let (e1, e2) = ([e1[0] as f64, e1[1] as f64], [e2[0] as f64, e2[1] as f64]);
+                let l1 = DVec3::new(e2[1] * ia, -e2[0] * ia, (p0[1] * e2[0] - p0[0] * e2[1]) * ia);
+                let l2 = DVec3::new(-e1[1] * ia, e1[0] * ia, (p0[0] * e1[1] - p0[1] * e1[0]) * ia);
+                let l0 = DVec3::Z - l1 - l2;
+                [l0 * q[0] as f64, l1 * q[1] as f64, l2 * q[2] as f64]
+            }
+            Kind::General(ref g) => g.rows,
+        }
+    }
+
     fn affine(&self, x: f64, y: f64) -> [f32; 3] {
         let g = match &self.kind {
             Kind::Small { p0, e1, e2, inv_area, .. } => return Self::screen(*p0, *e1, *e2, *inv_area, x, y),
@@ -386,6 +447,42 @@ mod tests {
             let flat = s.weights_with_derivatives(Mode::Flat, 0.0, 0.0, [h, h]);
             assert_eq!((flat.dx, flat.dy), ([0.0; 3], [0.0; 3]));
         }
+    }
+
+    #[test]
+    fn plane_matches_the_weights_and_their_derivatives() {
+        let small = [
+            Vec4::new(0.30, 0.20, 0.5, 1.0),
+            Vec4::new(0.64, 0.40, 0.9, 2.0),
+            Vec4::new(0.93, 0.66, 2.0, 3.0),
+        ];
+        let uv = [glam::Vec2::new(0.0, 0.0), glam::Vec2::new(4.0, -1.0), glam::Vec2::new(-2.0, 3.0)];
+        for c in [tri(), small] {
+            let s = TriSetup::new(c);
+            let plane = Plane2::new(&s, uv);
+            for (x, y) in [(0.31, 0.205), (0.1, 0.2), (0.305, 0.202)] {
+                let g = s.weights_with_derivatives(Mode::Perspective, x, y, [1e-4, 1e-4]);
+                let lerp = |w: [f32; 3]| uv[0] * w[0] + uv[1] * w[1] + uv[2] * w[2];
+                let (at, dx, dy) = plane.at(x, y).expect("finite");
+                for (a, b) in [(at, lerp(g.w)), (dx, lerp(g.dx)), (dy, lerp(g.dy))] {
+                    assert!((a - b).length() < 1e-4 * (1.0 + b.length()), "{a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn plane_refuses_its_horizon() {
+        // Denominator D·p = y: the horizon is the line y = 0.
+        let plane = Plane2 { nu: DVec3::new(1.0, 0.0, 0.0), nv: DVec3::ZERO, d: DVec3::new(0.0, 1.0, 0.0) };
+        assert!(plane.at(0.5, 0.0).is_none());
+        assert!(plane.at(0.5, -0.0).is_none());
+        assert!(plane.at(0.5, 1e-320).is_none(), "1/D overflows");
+        let (uv, dx, dy) = plane.at(0.5, 0.25).expect("finite off the horizon");
+        assert_eq!(
+            (uv, dx, dy),
+            (glam::Vec2::new(2.0, 0.0), glam::Vec2::new(4.0, 0.0), glam::Vec2::new(-8.0, 0.0))
+        );
     }
 
     #[test]

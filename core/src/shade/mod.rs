@@ -15,8 +15,8 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
-use crate::texture::{Sampler, Texture};
-use interp::{Mode, TriSetup};
+use crate::texture::{Lookup, Sampler, Texture};
+use interp::{Mode, Plane2, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
 /// A material, resolved for shading.
@@ -106,6 +106,9 @@ pub struct ShadeScratch {
     setups: Vec<(u32, [u32; 3], TriSetup)>,
     tris: Vec<(u32, [u32; 3])>,
     clips: Vec<[Vec4; 3]>,
+    planes: Vec<Option<Plane2>>,
+    lookups: Vec<Lookup>,
+    texels: Vec<[f32; 4]>,
 }
 
 impl<'a> ShadeContext<'a> {
@@ -129,7 +132,7 @@ impl<'a> ShadeContext<'a> {
             return;
         }
         // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
-        let ShadeScratch { slot, ids, setups, tris, clips } = scratch;
+        let ShadeScratch { slot, ids, setups, tris, clips, planes, lookups, texels } = scratch;
         slot.clear();
         ids.clear();
         // A run continues to the right, or straight down from the row above.
@@ -174,56 +177,137 @@ impl<'a> ShadeContext<'a> {
             [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
         }));
         setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| (sk, idx, TriSetup::new(c))));
-        // 3. Shade.
+        // Texture coordinates of perspective-correct textured surfaces as planes (see [`Plane2`]).
+        planes.clear();
+        planes.extend(setups.iter().map(|(sk, idx, setup)| {
+            let mesh = self.surfaces[*sk as usize].mesh;
+            let textured = self.surfaces[*sk as usize].material.texture.is_some();
+            (textured && self.mode == Mode::Perspective && !mesh.uvs.is_empty()).then(|| {
+                let uv = |i: u32| mesh.uvs.get(i as usize).copied().unwrap_or_default();
+                Plane2::new(setup, [uv(idx[0]), uv(idx[1]), uv(idx[2])])
+            })
+        }));
+        // 3. Shade, run by run along each row. A run of a textured triangle whose coordinates
+        // are planes looks its texels up in one batch first (see [`Texture::sample_many`]): a
+        // tight loop whose fetches are independent, so their cache misses overlap.
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
+        let ndc_x = |i: u32| (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
         for j in 0..r.h {
             let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
             let row = (j * r.w) as usize;
-            for i in 0..r.w {
-                let k = row + i as usize;
-                let Some((sk, idx, setup)) = setups.get(slot[k] as usize) else { continue };
-                let x = (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
+            let line = &slot[row..row + w];
+            let mut i0 = 0usize;
+            while i0 < w {
+                let run = line[i0];
+                let len = line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0);
+                let (i1, span) = (i0 + len, i0..i0 + len);
+                i0 = i1;
+                let Some((sk, idx, setup)) = setups.get(run as usize) else { continue };
+                let surface = &self.surfaces[*sk as usize];
                 let idx = idx.map(|i| i as usize);
-                out[k] = self.shade_sample(&self.surfaces[*sk as usize], idx, setup, [x, y], [sx, sy]);
+                let plane = planes.get(run as usize).and_then(Option::as_ref);
+                let batch = match (surface.material.texture, plane) {
+                    (Some(t), Some(plane)) if len > 1 => {
+                        self.maps.get(t.map as usize).map(|map| (t, map, plane))
+                    }
+                    _ => None,
+                };
+                let Some((t, map, plane)) = batch else {
+                    for i in span {
+                        let x = ndc_x(i as u32);
+                        out[row + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
+                    }
+                    continue;
+                };
+                lookups.clear();
+                let mut all = true;
+                for i in span.clone() {
+                    match plane.at(ndc_x(i as u32), y) {
+                        Some((uv, du, dv)) => {
+                            lookups.push(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
+                        }
+                        None => {
+                            all = false;
+                            break;
+                        }
+                    }
+                }
+                if !all {
+                    // The plane's horizon runs through this run: the general path handles it.
+                    for i in span {
+                        let x = ndc_x(i as u32);
+                        out[row + i] = self.shade_sample(surface, idx, setup, None, [x, y], [sx, sy]);
+                    }
+                    continue;
+                }
+                map.sample_many(&t.sampler, lookups, texels);
+                let color = surface.material.color.extend(surface.material.alpha);
+                for (i, texel) in span.zip(texels.iter()) {
+                    let base = color * Vec4::from_array(*texel);
+                    out[row + i] = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
+                }
             }
         }
     }
 
+    /// One sample through the general path: weights, attributes, texture, light.
     #[inline]
     fn shade_sample(
         &self,
         s: &Surface<'_>,
         idx: [usize; 3],
         setup: &TriSetup,
+        plane: Option<&Plane2>,
         [x, y]: [f64; 2],
         step: [f64; 2],
     ) -> [f32; 4] {
         let mesh = s.mesh;
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
-        let wv = match m.texture {
-            None => setup.weights(self.mode, x, y),
-            Some(t) => {
-                // One sample's footprint: the derivatives per NDC unit times the sample spacing
-                // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
-                let g = setup.weights_with_derivatives(self.mode, x, y, step);
-                if !mesh.uvs.is_empty() {
-                    let uv: Vec2 = lerp3(&mesh.uvs, idx, g.w);
-                    let duv_dx = lerp3(&mesh.uvs, idx, g.dx) * step[0] as f32;
-                    let duv_dy = lerp3(&mesh.uvs, idx, g.dy) * step[1] as f32;
-                    if let Some(map) = self.maps.get(t.map as usize) {
-                        base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
-                    }
-                }
-                g.w
+        let Some(t) = m.texture else { return self.finish(s, idx, setup, [x, y], base, None) };
+        if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
+            if let Some(map) = self.maps.get(t.map as usize) {
+                let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
+                base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
-        };
+            return self.finish(s, idx, setup, [x, y], base, None);
+        }
+        // One sample's footprint: the derivatives per NDC unit times the sample spacing
+        // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
+        let g = setup.weights_with_derivatives(self.mode, x, y, step);
+        if !mesh.uvs.is_empty() {
+            let uv: Vec2 = lerp3(&mesh.uvs, idx, g.w);
+            let duv_dx = lerp3(&mesh.uvs, idx, g.dx) * step[0] as f32;
+            let duv_dy = lerp3(&mesh.uvs, idx, g.dy) * step[1] as f32;
+            if let Some(map) = self.maps.get(t.map as usize) {
+                base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
+            }
+        }
+        self.finish(s, idx, setup, [x, y], base, Some(g.w))
+    }
+
+    /// The rest of a sample once its base colour (material × texture) is known: vertex colour,
+    /// lighting, alpha mode. `wv` are the sample's weights if the caller has them.
+    #[inline]
+    fn finish(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        [x, y]: [f64; 2],
+        mut base: Vec4,
+        wv: Option<[f32; 3]>,
+    ) -> [f32; 4] {
+        let mesh = s.mesh;
+        let m = &s.material;
+        let weights = || wv.unwrap_or_else(|| setup.weights(self.mode, x, y));
         if !mesh.colors.is_empty() {
-            base *= lerp3(&mesh.colors, idx, wv);
+            base *= lerp3(&mesh.colors, idx, weights());
         }
         let rgb = if m.unlit {
             base.truncate()
         } else {
+            let wv = weights();
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
             let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));

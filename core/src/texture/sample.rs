@@ -231,6 +231,18 @@ pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) ->
     acc.to_array()
 }
 
+/// One lookup of [`Texture::sample_many`]: where, and the footprint of the sample (the
+/// derivatives of `uv` along one sample step in x and in y).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Lookup {
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// `∂uv/∂x` times the sample spacing.
+    pub dx: Vec2,
+    /// `∂uv/∂y` times the sample spacing.
+    pub dy: Vec2,
+}
+
 impl Texture {
     /// An [`area`] lookup of a box `ext0` level-0 texels wide, in the mip level(s) where it is
     /// about one texel: level 0 when it fits in a texel there, else levels `⌊λ⌋` and `⌊λ⌋ + 1`
@@ -367,6 +379,28 @@ impl Texture {
             acc += Vec4::from_array(self.area_mip(centre + o * axis, ext, mode));
         }
         (acc / n as f32).to_array()
+    }
+
+    /// [`Texture::sample`] for many lookups at once, into `out` (cleared first). The filter is
+    /// chosen once and each filter's loop is tight, so the texel fetches of neighbouring
+    /// lookups, which are independent, are in flight together.
+    pub fn sample_many(&self, s: &Sampler, lookups: &[Lookup], out: &mut Vec<[f32; 4]>) {
+        out.clear();
+        let Some(base) = self.levels.first() else {
+            out.resize(lookups.len(), [0.0; 4]);
+            return;
+        };
+        let wraps = s.wraps();
+        match s.filter {
+            Filter::Nearest => out.extend(lookups.iter().map(|l| nearest(base, l.uv.x, l.uv.y, wraps))),
+            Filter::Bilinear => out.extend(lookups.iter().map(|l| bilinear(base, l.uv.x, l.uv.y, wraps))),
+            Filter::Trilinear => {
+                out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)))
+            }
+            Filter::Anisotropic => {
+                out.extend(lookups.iter().map(|l| self.anisotropic(l.uv, l.dx, l.dy, s.anisotropy, wraps)))
+            }
+        }
     }
 
     /// One filtered lookup at `uv` for a pixel whose footprint has derivatives `duv_dx`, `duv_dy`
