@@ -18,6 +18,10 @@ trap 'rm -f "$log"' EXIT
 set +e
 cargo test --workspace 2>&1 | tee "$log"
 status=${PIPESTATUS[0]}
+# The HTTP load test (ignored by default) against the real binary, with a small count.
+echo "== load test (TESSEL_LOAD_REQUESTS=${TESSEL_LOAD_REQUESTS:-40})"
+TESSEL_LOAD_REQUESTS=${TESSEL_LOAD_REQUESTS:-40} cargo test --workspace --test load -- --ignored --nocapture 2>&1 | tee -a "$log"
+[ "${PIPESTATUS[0]}" -eq 0 ] || status=1
 set -e
 # One closing line over every test binary.
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }

@@ -83,24 +83,143 @@ enum Command {
     Schema,
     /// Print the embedded default scene.
     DefaultScene,
-    /// Serve the HTTP render service (CONTRACT.md) until ctrl-c.
-    Serve {
-        /// Address to listen on.
-        #[arg(long, env = "TESSEL_ADDR", default_value = "127.0.0.1:8080")]
-        addr: std::net::SocketAddr,
-        /// Renders waiting beyond the running ones before the service answers 429.
-        #[arg(long, env = "TESSEL_QUEUE", default_value_t = 16)]
-        queue: usize,
-    },
+    /// Serve the HTTP render service (CONTRACT.md) until SIGTERM or ctrl-c.
+    Serve(ServeArgs),
 }
 
-fn run_serve(addr: std::net::SocketAddr, queue: usize) -> Result<(), Fail> {
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let state = crate::http::AppState::new(tessel_core::Limits::default(), workers, queue);
+/// `tessel serve`: every setting is a flag and a `TESSEL_*` environment variable (DEPLOY.md).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServeArgs {
+    /// Address to listen on (port 0: any free port; the URL is printed).
+    #[arg(long, env = "TESSEL_ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: std::net::SocketAddr,
+    /// Renders that run at once [default: one per core].
+    #[arg(long, env = "TESSEL_WORKERS")]
+    pub workers: Option<usize>,
+    /// Renders waiting beyond the running ones before the service answers 429.
+    #[arg(long, env = "TESSEL_QUEUE", default_value_t = 16)]
+    pub queue: usize,
+    /// On SIGTERM/ctrl-c, seconds to keep accepting (answering 503) before closing the listener.
+    #[arg(long, env = "TESSEL_DRAIN_SECS", default_value_t = 0)]
+    pub drain_secs: u64,
+    /// Time budget of one render, in seconds [default: 30].
+    #[arg(long, env = "TESSEL_RENDER_TIME_SECS")]
+    pub render_time_secs: Option<f64>,
+    /// Largest request body in bytes [default: 67108864 = 64 MiB].
+    #[arg(long, env = "TESSEL_MAX_BODY_BYTES")]
+    pub max_body_bytes: Option<usize>,
+    /// Largest multipart part (the scene or one upload) in bytes [default: 67108864].
+    #[arg(long, env = "TESSEL_MAX_PART_BYTES")]
+    pub max_part_bytes: Option<usize>,
+    /// Most parts in a multipart body [default: 256].
+    #[arg(long, env = "TESSEL_MAX_PARTS")]
+    pub max_parts: Option<usize>,
+    /// Largest output width in pixels [default: 4096].
+    #[arg(long, env = "TESSEL_MAX_WIDTH")]
+    pub max_width: Option<u32>,
+    /// Largest output height in pixels [default: 4096].
+    #[arg(long, env = "TESSEL_MAX_HEIGHT")]
+    pub max_height: Option<u32>,
+    /// Most samples per pixel [default: 16].
+    #[arg(long, env = "TESSEL_MAX_SAMPLES")]
+    pub max_samples: Option<u32>,
+    /// Largest decoded map side in texels [default: 8192].
+    #[arg(long, env = "TESSEL_MAX_MAP_SIDE")]
+    pub max_map_side: Option<u32>,
+    /// Largest decoded map in bytes [default: 268435456 = 256 MiB].
+    #[arg(long, env = "TESSEL_MAX_MAP_BYTES")]
+    pub max_map_bytes: Option<u64>,
+    /// Most triangles after tessellation [default: 8000000].
+    #[arg(long, env = "TESSEL_MAX_TRIANGLES")]
+    pub max_triangles: Option<u64>,
+    /// Largest shadow map side [default: 8192].
+    #[arg(long, env = "TESSEL_MAX_SHADOW_SIZE")]
+    pub max_shadow_size: Option<u32>,
+    /// Largest dynamic cube face side [default: 2048].
+    #[arg(long, env = "TESSEL_MAX_CUBE_FACE")]
+    pub max_cube_face: Option<u32>,
+    /// Most layers [default: 32].
+    #[arg(long, env = "TESSEL_MAX_LAYERS")]
+    pub max_layers: Option<u32>,
+    /// Deepest composite expression [default: 64].
+    #[arg(long, env = "TESSEL_MAX_COMPOSITE_DEPTH")]
+    pub max_composite_depth: Option<u32>,
+}
+
+/// `tessel serve`'s settings from the environment alone (the bare command).
+#[derive(Parser)]
+struct ServeFromEnv {
+    #[command(flatten)]
+    args: ServeArgs,
+}
+
+impl ServeArgs {
+    /// The core's limits with every flag given applied.
+    pub fn limits(&self) -> Result<Limits, Fail> {
+        let d = Limits::default();
+        let render_time = match self.render_time_secs {
+            None => d.render_time,
+            Some(s) if s.is_finite() && s > 0.0 && s <= 86_400.0 => std::time::Duration::from_secs_f64(s),
+            Some(s) => return Err(Fail(2, format!("--render-time-secs {s}: must be in (0, 86400]"))),
+        };
+        Ok(Limits {
+            max_width: self.max_width.unwrap_or(d.max_width),
+            max_height: self.max_height.unwrap_or(d.max_height),
+            max_samples: self.max_samples.unwrap_or(d.max_samples),
+            max_map_side: self.max_map_side.unwrap_or(d.max_map_side),
+            max_map_bytes: self.max_map_bytes.unwrap_or(d.max_map_bytes),
+            max_triangles: self.max_triangles.unwrap_or(d.max_triangles),
+            max_shadow_size: self.max_shadow_size.unwrap_or(d.max_shadow_size),
+            max_cube_face: self.max_cube_face.unwrap_or(d.max_cube_face),
+            max_layers: self.max_layers.unwrap_or(d.max_layers),
+            max_composite_depth: self.max_composite_depth.unwrap_or(d.max_composite_depth),
+            render_time,
+        })
+    }
+
+    /// The limits on request bodies with every flag given applied.
+    pub fn upload_limits(&self) -> crate::http::UploadLimits {
+        let d = crate::http::UploadLimits::default();
+        crate::http::UploadLimits {
+            max_body_bytes: self.max_body_bytes.unwrap_or(d.max_body_bytes),
+            max_part_bytes: self.max_part_bytes.unwrap_or(d.max_part_bytes),
+            max_parts: self.max_parts.unwrap_or(d.max_parts),
+        }
+    }
+}
+
+/// Logs to stderr; the filter is `TESSEL_LOG`, else `RUST_LOG`, else `info` (tracing's
+/// `EnvFilter` syntax: `warn`, `tessel::request=info,warn`, ...).
+pub fn init_logging() {
+    use std::io::IsTerminal as _;
+    let spec = std::env::var("TESSEL_LOG")
+        .or_else(|_| std::env::var("RUST_LOG"))
+        .unwrap_or_else(|_| "info".to_owned());
+    let filter = tracing_subscriber::EnvFilter::try_new(&spec).unwrap_or_else(|e| {
+        eprintln!("tessel: log filter {spec:?}: {e}; logging at info");
+        tracing_subscriber::EnvFilter::new("info")
+    });
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .try_init();
+}
+
+fn run_serve(args: ServeArgs) -> Result<(), Fail> {
+    init_logging();
+    let workers = args.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if workers == 0 {
+        return Err(Fail(2, "--workers must be at least 1".to_owned()));
+    }
+    let state = crate::http::AppState::new(args.limits()?, workers, args.queue)
+        .with_upload_limits(args.upload_limits())
+        .with_drain(std::time::Duration::from_secs(args.drain_secs));
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .map_err(|e| Fail(70, format!("cannot start the runtime: {e}")))?;
+    let addr = args.addr;
     rt.block_on(crate::http::serve(addr, state)).map_err(|e| Fail(1, format!("cannot serve on {addr}: {e}")))
 }
 
@@ -145,9 +264,9 @@ where
     let result = match cli.command {
         // The README's run command: render the default scene once (a picture on disk, and a
         // check that rendering works here), then serve it.
-        None => render_default().and_then(|()| {
-            let addr = std::env::var("TESSEL_ADDR").ok().and_then(|a| a.parse().ok());
-            run_serve(addr.unwrap_or(std::net::SocketAddr::from(([127, 0, 0, 1], 8080))), 16)
+        None => render_default().and_then(|()| match ServeFromEnv::try_parse_from(["tessel"]) {
+            Ok(s) => run_serve(s.args),
+            Err(e) => Err(Fail(2, format!("the environment: {e}"))),
         }),
         Some(Command::Render { scene, maps, output, outputs, frames, warm, timings, threads }) => run_render(
             &scene,
@@ -168,7 +287,7 @@ where
             print!("{DEFAULT_SCENE}");
             Ok(())
         }
-        Some(Command::Serve { addr, queue }) => run_serve(addr, queue),
+        Some(Command::Serve(args)) => run_serve(args),
     };
     match result {
         Ok(()) => 0,

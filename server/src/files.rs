@@ -63,7 +63,7 @@ pub fn load_assets(scene: &Scene, dir: &Path) -> Result<Assets, String> {
 }
 
 /// The relative (non-`data:`) buffer and image URIs of a `.gltf` JSON document, percent-decoded.
-fn gltf_relative_uris(bytes: &[u8]) -> Vec<String> {
+pub fn gltf_relative_uris(bytes: &[u8]) -> Vec<String> {
     let Ok(doc) = serde_json::from_slice::<serde_json::Value>(bytes) else { return vec![] };
     let mut out = Vec::new();
     for key in ["buffers", "images"] {

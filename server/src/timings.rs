@@ -4,9 +4,10 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use tessel_core::Frame;
 use tessel_core::passes::PassTiming;
+use utoipa::ToSchema;
 
 /// The document.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, ToSchema)]
 pub struct Timings {
     /// Every timed frame, in ms.
     pub frames_ms: Vec<f64>,
@@ -23,7 +24,7 @@ pub struct Timings {
 }
 
 /// Counters of the last frame.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, ToSchema)]
 pub struct Stats {
     pub triangles_in: u64,
     pub triangles_rasterized: u64,

@@ -1,13 +1,27 @@
 //! Errors as `application/problem+json` (RFC 9457): the one place a failure becomes a status.
+//!
+//! Core errors ([`tessel_core::Error`]) and request-body errors ([`BodyError`]) become a
+//! [`Problem`] here, each by one `From`; the service's own refusals (a full queue, shutting
+//! down, a bug) have a constructor each.
 
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use tessel_core::Error;
 use tessel_core::error::DecodeErrorKind;
+use utoipa::ToSchema;
 
-/// A failed request, as the service answers it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+use super::upload::BodyError;
+
+/// A failed request, as the service answers it (`application/problem+json`, RFC 9457).
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[schema(example = json!({
+    "type": "https://tessel.invalid/problems/422",
+    "title": "Invalid scene",
+    "status": 422,
+    "detail": "/camera/fov_y: `fov_y` must be strictly between 0 and 180 degrees, got 180",
+    "pointer": "/camera/fov_y"
+}))]
 pub struct Problem {
     /// A URI naming the kind of problem.
     #[serde(rename = "type")]
@@ -55,6 +69,15 @@ impl Problem {
         p
     }
 
+    /// The service is shutting down: it finishes what it has and takes nothing new (503).
+    pub fn shutting_down() -> Self {
+        Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Shutting down",
+            "the service is shutting down and takes no new work; retry on another replica",
+        )
+    }
+
     /// A bug: the detail leaks nothing internal (500).
     pub fn internal() -> Self {
         Problem::new(StatusCode::INTERNAL_SERVER_ERROR, "Internal error", "the render failed unexpectedly")
@@ -86,6 +109,25 @@ impl From<Error> for Problem {
         let mut p = Problem::new(status, title, e.to_string());
         p.pointer = pointer;
         p
+    }
+}
+
+impl From<BodyError> for Problem {
+    fn from(e: BodyError) -> Self {
+        match &e {
+            BodyError::BodyTooLarge { .. }
+            | BodyError::PartTooLarge { .. }
+            | BodyError::TooManyParts { .. } => {
+                Problem::new(StatusCode::PAYLOAD_TOO_LARGE, "Request too large", e.to_string())
+            }
+            BodyError::NotMultipart(_)
+            | BodyError::BadPart(_)
+            | BodyError::UnnamedPart
+            | BodyError::BadName { .. }
+            | BodyError::DuplicatePart(_)
+            | BodyError::NoScene
+            | BodyError::Read(_) => Problem::bad_request(e.to_string()),
+        }
     }
 }
 
