@@ -25,13 +25,26 @@ pub fn wrap(coord: i64, size: u32, mode: Wrap) -> u32 {
     if size == 0 {
         return 0;
     }
+    // Coordinates within one period of the level (what reduced coordinates and filter
+    // neighbours give) wrap by one addition; only far ones pay for the division.
+    let modulo = |c: i64, m: i64| {
+        if (0..m).contains(&c) {
+            c
+        } else if (-m..0).contains(&c) {
+            c + m
+        } else if (m..2 * m).contains(&c) {
+            c - m
+        } else {
+            c.rem_euclid(m)
+        }
+    };
     match mode {
-        Wrap::Repeat => coord.rem_euclid(s) as u32,
+        Wrap::Repeat => modulo(coord, s) as u32,
         Wrap::Clamp => coord.clamp(0, s - 1) as u32,
         Wrap::Mirror => {
             // (i mod 2s) in 0..2s: the first half is the tile, the second its reflection. This is
             // GL's formula unfolded: (s − 1) − mirror(t − s) = t for t < s, 2s − 1 − t otherwise.
-            let t = coord.rem_euclid(2 * s);
+            let t = modulo(coord, 2 * s);
             (if t < s { t } else { 2 * s - 1 - t }) as u32
         }
     }
@@ -41,9 +54,10 @@ pub fn wrap(coord: i64, size: u32, mode: Wrap) -> u32 {
 /// so that far-away repeats keep the precision of the first one (an `f32` `u` of 50 scaled by
 /// 1024 texels would otherwise lose 6 bits of the fraction).
 ///
-/// `repeat` and `mirror` both have period 2 in `uv` (`mirror`'s is 2, `repeat`'s divides it), and
-/// `u − 2·⌊u/2⌋` is computed without rounding for every `|u| < 2²³` except tiny negative `u`,
-/// which rounds to 2.0: still the same texel after integer wrapping. `clamp` is not periodic: `u`
+/// `repeat` has period 1 and `mirror` period 2 in `uv`; `u − ⌊u⌋` (into `[0, 1)`, so the texel
+/// index needs no wrapping) and `u − 2·⌊u/2⌋` are computed without rounding for every
+/// `|u| < 2²³` except tiny negative `u`, which rounds to the period itself: still the same texel
+/// after integer wrapping. `clamp` is not periodic: `u`
 /// is only bounded to ±4 (past which every lookup is an edge texel) so that scaling cannot
 /// overflow the integer texel index; ±∞ clamps to the edge. NaN gives 0, and so does ±∞ under
 /// `repeat` and `mirror`: no non-finite coordinate reaches the sampler's arithmetic.
@@ -54,7 +68,12 @@ pub(crate) fn reduce(u: f32, mode: Wrap) -> f32 {
     }
     match mode {
         // ⌊u/2⌋ by truncation where that is exact and cheap (no library call on baseline x86-64).
-        Wrap::Repeat | Wrap::Mirror if u.abs() < 8_388_608.0 => {
+        // `repeat` by its own period 1, so the texel index lands in the level (no wrapping).
+        Wrap::Repeat if u.abs() < 8_388_608.0 => {
+            let t = u as i32 as f32;
+            u - if t > u { t - 1.0 } else { t }
+        }
+        Wrap::Mirror if u.abs() < 8_388_608.0 => {
             let h = u * 0.5;
             let t = h as i32 as f32;
             u - 2.0 * if t > h { t - 1.0 } else { t }
@@ -73,6 +92,17 @@ mod tests {
     fn gl_mirrored_repeat(i: i64, size: i64) -> i64 {
         let mirror = |a: i64| if a >= 0 { a } else { -(1 + a) };
         (size - 1) - mirror(i.rem_euclid(2 * size) - size)
+    }
+
+    #[test]
+    fn the_one_period_fast_path_agrees_with_the_modulo() {
+        for size in [1u32, 3, 16] {
+            let s = size as i64;
+            for c in -3 * s - 2..3 * s + 2 {
+                assert_eq!(wrap(c, size, Wrap::Repeat) as i64, c.rem_euclid(s), "repeat {c} {size}");
+                assert_eq!(wrap(c, size, Wrap::Mirror) as i64, gl_mirrored_repeat(c, s), "mirror {c} {size}");
+            }
+        }
     }
 
     #[test]
@@ -132,6 +162,13 @@ mod tests {
         assert_eq!(reduce(f32::NAN, Wrap::Clamp), 0.0);
         assert_eq!(reduce(f32::NEG_INFINITY, Wrap::Clamp), -4.0);
         assert_eq!(reduce(1e30, Wrap::Clamp), 4.0);
-        assert_eq!(reduce(-2.75, Wrap::Repeat), 1.25);
+        assert_eq!(reduce(-2.75, Wrap::Repeat), 0.25);
+        assert_eq!(reduce(-2.75, Wrap::Mirror), 1.25);
+        // Repeat lands in [0, 1], so a texel index needs no wrapping (1.0 only for tiny negatives).
+        for k in -2000..2000 {
+            let r = reduce(k as f32 * 0.0137 + 0.001, Wrap::Repeat);
+            assert!((0.0..1.0).contains(&r), "{r}");
+        }
+        assert_eq!(reduce(-1e-10, Wrap::Repeat), 1.0);
     }
 }
