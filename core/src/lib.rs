@@ -35,12 +35,12 @@ pub use assets::Assets;
 pub use cancel::Cancel;
 pub use error::{Error, Result};
 pub use limits::Limits;
-pub use passes::{Frame, Outputs, Prepared, prepare, render, render_with};
+pub use passes::{Frame, Outputs, Prepared, prepare, prepare_with, render, render_with};
 
 /// Parses, prepares and renders a scene document in one call (the convenience path; a
 /// benchmark calls [`prepare`] once and [`render`] per frame).
 pub fn render_scene(json: &[u8], assets: &Assets, limits: &Limits, cancel: &Cancel) -> Result<Frame> {
     let scene = scene::parse_with(json, limits)?;
-    let prepared = prepare(&scene, assets, limits)?;
+    let prepared = prepare_with(&scene, assets, limits, cancel)?;
     render(&prepared, cancel)
 }

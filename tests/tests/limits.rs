@@ -50,3 +50,19 @@ fn a_cancelled_render_stops_with_an_error() {
         Err(Error::Cancelled(tessel_core::error::CancelReason::Deadline))
     ));
 }
+
+#[test]
+fn set_up_stops_at_a_cancelled_token() {
+    // A map to generate and a mesh to build: the set-up that a deadline must be able to stop.
+    let json = br#"{"maps": {"n": {"noise": {"size": 512}}},
+        "materials": {"m": {"texture": {"map": "n"}}},
+        "objects": [{"mesh": {"sphere": {"segments": 64, "rings": 32}}, "material": "m"}]}"#;
+    let scene = tessel_core::scene::parse_with(json, &Limits::default()).unwrap();
+    let assets = Assets::new();
+    assert!(tessel_core::prepare_with(&scene, &assets, &Limits::default(), &Cancel::new()).is_ok());
+    let past = Cancel::with_deadline(std::time::Instant::now());
+    assert!(matches!(
+        tessel_core::prepare_with(&scene, &assets, &Limits::default(), &past),
+        Err(Error::Cancelled(tessel_core::error::CancelReason::Deadline))
+    ));
+}

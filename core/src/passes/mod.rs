@@ -16,7 +16,7 @@ pub mod layer;
 pub mod prepare;
 
 pub use frame::{Frame, FrameStats, LayerImage, PassTiming};
-pub use prepare::{Drawable, LayerPlan, Prepared, prepare};
+pub use prepare::{Drawable, LayerPlan, Prepared, prepare, prepare_with};
 
 use std::time::Instant;
 

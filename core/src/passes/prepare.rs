@@ -13,6 +13,7 @@ use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use super::composite::{self, CompositePlan};
 use crate::assets::Assets;
+use crate::cancel::Cancel;
 use crate::decode::gltf::{self, AlphaMode, GltfMaterial};
 use crate::decode::image::decode_image;
 use crate::error::{Error, Result};
@@ -185,6 +186,13 @@ pub fn problems(scene: &Scene, assets: &Assets, limits: &Limits) -> Vec<Error> {
 
 /// Prepares `scene` for rendering (the untimed setup).
 pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepared> {
+    prepare_with(scene, assets, limits, &Cancel::new())
+}
+
+/// [`prepare`], checking `cancel` before each map and each object is decoded or built, so that
+/// a request whose time budget ran out (or whose client left) during set-up stops there.
+pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Cancel) -> Result<Prepared> {
+    cancel.check()?;
     if let Some(e) = problems(scene, assets, limits).into_iter().next() {
         return Err(e);
     }
@@ -225,6 +233,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         if !scene.objects.iter().filter(drawn).any(|o| o.material.as_deref() == Some(name.as_str())) {
             continue;
         }
+        cancel.check()?;
         let binding = match &m.texture {
             Some(t) => {
                 Some(maps.bind(t).map_err(|e| with_pointer(e, &format!("/materials/{name}/texture/map")))?)
@@ -241,6 +250,7 @@ pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepar
         if !drawn(&obj) {
             continue;
         }
+        cancel.check()?;
         let pointer = format!("/objects/{i}");
         let model = obj.transform.matrix();
         let scene_material = obj.material.as_ref().and_then(|m| scene.materials.get(m));

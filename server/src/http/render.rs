@@ -172,7 +172,7 @@ pub(super) async fn render(
         let _held = (admitted, running, on_worker_gauge);
         let t = Instant::now();
         let result = (|| -> tessel_core::Result<_> {
-            let prepared = tessel_core::prepare(&parsed, &assets, &limits)?;
+            let prepared = tessel_core::prepare_with(&parsed, &assets, &limits, &cancel)?;
             let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
             let r = Instant::now();
             let frame = tessel_core::render_with(&prepared, &cancel, Outputs { layers: want == Want::Json })?;
