@@ -188,9 +188,17 @@ pub fn nearest(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4
 }
 
 /// GL LINEAR in one level.
-#[inline]
+#[inline(always)]
 pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
     let mode = mode.into();
+    if mode.u == Wrap::Repeat
+        && mode.v == Wrap::Repeat
+        && level.width.is_power_of_two()
+        && level.height.is_power_of_two()
+        && let Some(c) = bilinear_repeat_pow2(level, u, v)
+    {
+        return c;
+    }
     let x = reduce(u, mode.u) * level.width as f32 - 0.5;
     let y = reduce(v, mode.v) * level.height as f32 - 0.5;
     let (fx, fy) = (floor(x), floor(y));
@@ -199,6 +207,48 @@ pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 
     let top = lerp4(fetch(level, x0, y0, mode), fetch(level, x0 + 1, y0, mode), ax);
     let bottom = lerp4(fetch(level, x0, y0 + 1, mode), fetch(level, x0 + 1, y0 + 1, mode), ax);
     lerp4(top, bottom, ay)
+}
+
+/// `1.5·2²³`: added to and subtracted from an `f32` of magnitude under 2²², it rounds to an
+/// integer; its bit pattern then holds that integer in the low bits.
+const MAGIC: f32 = 12_582_912.0;
+
+/// `⌊x⌋` for `|x| < 2²²` in four float instructions (no integer conversion).
+#[inline(always)]
+fn floor_small(x: f32) -> f32 {
+    let r = (x + MAGIC) - MAGIC;
+    if r > x { r - 1.0 } else { r }
+}
+
+/// The integer value of a whole `f32` `k` with `|k| ≤ 2²²`, from the bits of `k + MAGIC`.
+#[inline(always)]
+fn int_small(k: f32) -> i32 {
+    (k + MAGIC).to_bits() as i32 - MAGIC.to_bits() as i32
+}
+
+/// [`bilinear`] for the common case of `repeat` on both axes of a level whose sides are powers
+/// of two (and coordinates under 2²² in magnitude, else the general path): the coordinate
+/// reduced into `[0, 1]`, so the four texels are `x₀ ∈ [−1, w − 1]` and `x₀ + 1`, wrapped by a
+/// mask, with no range tests, no division and no saturating conversion.
+#[inline(always)]
+fn bilinear_repeat_pow2(level: &Level, u: f32, v: f32) -> Option<[f32; 4]> {
+    if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+        return None;
+    }
+    let (w, h) = (level.width, level.height);
+    let x = (u - floor_small(u)) * w as f32 - 0.5;
+    let y = (v - floor_small(v)) * h as f32 - 0.5;
+    let (fx, fy) = (floor_small(x), floor_small(y));
+    let (ax, ay) = (x - fx, y - fy);
+    let (ix, iy) = (int_small(fx), int_small(fy));
+    let (mx, my) = (w as i32 - 1, h as i32 - 1);
+    let (c0, c1) = ((ix & mx) as usize, ((ix + 1) & mx) as usize);
+    let (r0, r1) = ((iy & my) as usize * w as usize, ((iy + 1) & my) as usize * w as usize);
+    let t = &level.texels;
+    let at = |i: usize| t.get(i).copied().unwrap_or([0.0; 4]);
+    let top = lerp4(at(r0 + c0), at(r0 + c1), ax);
+    let bottom = lerp4(at(r1 + c0), at(r1 + c1), ax);
+    Some(lerp4(top, bottom, ay))
 }
 
 /// The texels a box of width `e` (texels, clamped to at most 2) centred at `c` overlaps, as the
@@ -303,6 +353,7 @@ impl Texture {
 
     /// The level of detail `λ = log2 ρ` clamped to `[0, levels − 1]` (0 when magnified, or for NaN
     /// derivatives; the last level for infinite ones).
+    #[inline(always)]
     pub fn lambda(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
         let Some(base) = self.levels.first() else { return 0.0 };
         let size = Vec2::new(base.width as f32, base.height as f32);
@@ -319,6 +370,7 @@ impl Texture {
 
     /// GL LINEAR_MIPMAP_LINEAR at level of detail `lambda` (clamped here): bilinear in levels
     /// `⌊λ⌋` and `⌊λ⌋ + 1`, blended by the fraction. Transparent black for a texture without levels.
+    #[inline(always)]
     pub fn trilinear(&self, uv: Vec2, lambda: f32, mode: impl Into<Wraps>) -> [f32; 4] {
         let mode = mode.into();
         let l = self.clamp_lambda(lambda);
