@@ -199,6 +199,12 @@ pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 
     {
         return c;
     }
+    bilinear_any(level, u, v, mode)
+}
+
+/// [`bilinear`] for any wrap modes and level sizes.
+#[inline]
+fn bilinear_any(level: &Level, u: f32, v: f32, mode: Wraps) -> [f32; 4] {
     let x = reduce(u, mode.u) * level.width as f32 - 0.5;
     let y = reduce(v, mode.v) * level.height as f32 - 0.5;
     let (fx, fy) = (floor(x), floor(y));
@@ -661,6 +667,39 @@ mod tests {
         assert!(near(at(&t, Filter::Bilinear, Wrap::Repeat, 0.25, 0.625), (8.5) / 16.0));
         // u·4 − ½ = 1.25: columns 1 and 2 weighted ¾ and ¼; v = 0.125 is the centre of row 0.
         assert!(near(at(&t, Filter::Bilinear, Wrap::Clamp, 0.4375, 0.125), 1.25 / 16.0));
+    }
+
+    #[test]
+    fn the_power_of_two_repeat_path_is_the_general_one_bit_for_bit() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng
+        };
+        for (w, h) in [(1u32, 1u32), (2, 8), (16, 4), (64, 64)] {
+            let texels = (0..w * h).map(|i| [i as f32, (i * 7 % 13) as f32, 0.5, 1.0]).collect();
+            let level = Level { width: w, height: h, texels };
+            let mode = Wraps::from(Wrap::Repeat);
+            for k in 0..20_000 {
+                let r = |x: u64| (x >> 40) as f32 / (1u64 << 24) as f32;
+                // Wide ranges, negatives, texel centres and edges, exact integers.
+                let scale = [1.0, 3.0, 100.0, 5000.0][k % 4];
+                let (mut u, mut v) = ((r(next()) - 0.5) * scale, (r(next()) - 0.5) * scale);
+                if k % 7 == 0 {
+                    u = (u * w as f32).round() / w as f32;
+                }
+                if k % 11 == 0 {
+                    v = ((v * h as f32).floor() + 0.5) / h as f32;
+                }
+                let fast = bilinear_repeat_pow2(&level, u, v).expect("in range");
+                let general = bilinear_any(&level, u, v, mode);
+                assert_eq!(fast.map(f32::to_bits), general.map(f32::to_bits), "{w}×{h} at ({u}, {v})");
+            }
+            assert!(bilinear_repeat_pow2(&level, f32::NAN, 0.0).is_none());
+            assert!(bilinear_repeat_pow2(&level, 1e7, 0.0).is_none());
+        }
     }
 
     #[test]
