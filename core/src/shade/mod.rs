@@ -251,7 +251,7 @@ impl<'a> ShadeContext<'a> {
     }
 
     /// One sample through the general path: weights, attributes, texture, light.
-    #[inline]
+    #[inline(always)]
     fn shade_sample(
         &self,
         s: &Surface<'_>,
@@ -288,7 +288,7 @@ impl<'a> ShadeContext<'a> {
 
     /// The rest of a sample once its base colour (material × texture) is known: vertex colour,
     /// lighting, alpha mode. `wv` are the sample's weights if the caller has them.
-    #[inline]
+    #[inline(always)]
     fn finish(
         &self,
         s: &Surface<'_>,
