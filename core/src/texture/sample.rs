@@ -179,9 +179,22 @@ fn fetch(level: &Level, x: i64, y: i64, mode: Wraps) -> [f32; 4] {
 }
 
 /// GL NEAREST in one level.
-#[inline]
+#[inline(always)]
 pub fn nearest(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
     let mode = mode.into();
+    if mode.u == Wrap::Repeat
+        && mode.v == Wrap::Repeat
+        && level.width.is_power_of_two()
+        && level.height.is_power_of_two()
+        && u.abs() < 4_194_304.0
+        && v.abs() < 4_194_304.0
+    {
+        // As in `bilinear_repeat_pow2`: reduced into [0, 1], floored, wrapped by a mask.
+        let (w, h) = (level.width, level.height);
+        let ix = int_small(floor_small((u - floor_small(u)) * w as f32)) & (w as i32 - 1);
+        let iy = int_small(floor_small((v - floor_small(v)) * h as f32)) & (h as i32 - 1);
+        return level.texels.get(iy as usize * w as usize + ix as usize).copied().unwrap_or([0.0; 4]);
+    }
     let x = floor(reduce(u, mode.u) * level.width as f32) as i64;
     let y = floor(reduce(v, mode.v) * level.height as f32) as i64;
     fetch(level, x, y, mode)
@@ -670,7 +683,7 @@ mod tests {
     }
 
     #[test]
-    fn the_power_of_two_repeat_path_is_the_general_one_bit_for_bit() {
+    fn the_power_of_two_repeat_paths_are_the_general_ones_bit_for_bit() {
         let mut rng = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = || {
             rng ^= rng << 13;
@@ -696,6 +709,14 @@ mod tests {
                 let fast = bilinear_repeat_pow2(&level, u, v).expect("in range");
                 let general = bilinear_any(&level, u, v, mode);
                 assert_eq!(fast.map(f32::to_bits), general.map(f32::to_bits), "{w}×{h} at ({u}, {v})");
+                // Nearest's fast path against the general texel address.
+                let x = floor(reduce(u, Wrap::Repeat) * w as f32) as i64;
+                let y = floor(reduce(v, Wrap::Repeat) * h as f32) as i64;
+                assert_eq!(
+                    nearest(&level, u, v, Wrap::Repeat),
+                    fetch(&level, x, y, mode),
+                    "nearest at ({u}, {v})"
+                );
             }
             assert!(bilinear_repeat_pow2(&level, f32::NAN, 0.0).is_none());
             assert!(bilinear_repeat_pow2(&level, 1e7, 0.0).is_none());
