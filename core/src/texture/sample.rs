@@ -306,15 +306,20 @@ pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) ->
     let y = reduce(v, mode.v) * level.height as f32;
     let (x0, wx) = overlap(x, ext.x);
     let (y0, wy) = overlap(y, ext.y);
+    // The three columns and rows wrapped once each, not once per texel.
+    let w = level.width as usize;
+    let cols = [0, 1, 2].map(|i| wrap(x0 + i, level.width, mode.u) as usize);
+    let rows = [0, 1, 2].map(|j| wrap(y0 + j, level.height, mode.v) as usize * w);
+    let t = &level.texels;
     let mut acc = Vec4::ZERO;
-    for (j, &wj) in wy.iter().enumerate() {
+    for (&r, &wj) in rows.iter().zip(&wy) {
         if wj == 0.0 {
             continue;
         }
         let mut row = Vec4::ZERO;
-        for (i, &wi) in wx.iter().enumerate() {
+        for (&c, &wi) in cols.iter().zip(&wx) {
             if wi != 0.0 {
-                row += wi * Vec4::from_array(fetch(level, x0 + i as i64, y0 + j as i64, mode));
+                row += wi * Vec4::from_array(t.get(r + c).copied().unwrap_or([0.0; 4]));
             }
         }
         acc += wj * row;
