@@ -291,7 +291,7 @@ fn overlap(c: f32, e: f32) -> (i64, [f32; 3]) {
     let w = [1f32.min(hi) - lo, (2f32.min(hi) - 1.0).max(0.0), (hi - 2.0).max(0.0)];
     // Normalised by their sum, so the weights add up to 1 to rounding whatever `e`'s rounding.
     let r = 1.0 / (w[0] + w[1] + w[2]);
-    (base as i64, w.map(|v| v * r))
+    (base as i64, [w[0] * r, w[1] * r, w[2] * r])
 }
 
 /// The exact mean of one level's nearest-texel reconstruction over an axis-aligned box of
@@ -308,8 +308,11 @@ pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) ->
     let (y0, wy) = overlap(y, ext.y);
     // The three columns and rows wrapped once each, not once per texel.
     let w = level.width as usize;
-    let cols = [0, 1, 2].map(|i| wrap(x0 + i, level.width, mode.u) as usize);
-    let rows = [0, 1, 2].map(|j| wrap(y0 + j, level.height, mode.v) as usize * w);
+    // (Written out: `array::map` costs a closure call and a drain per element here.)
+    let col = |i: i64| wrap(x0 + i, level.width, mode.u) as usize;
+    let row = |j: i64| wrap(y0 + j, level.height, mode.v) as usize * w;
+    let cols = [col(0), col(1), col(2)];
+    let rows = [row(0), row(1), row(2)];
     let t = &level.texels;
     let mut acc = Vec4::ZERO;
     for (&r, &wj) in rows.iter().zip(&wy) {
