@@ -179,7 +179,9 @@ impl<'a> ShadeContext<'a> {
         setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| (sk, idx, TriSetup::new(c))));
         // Texture coordinates of perspective-correct textured surfaces as planes (see [`Plane2`]).
         planes.clear();
-        planes.extend(setups.iter().map(|(sk, idx, setup)| {
+        let any_textured =
+            self.mode == Mode::Perspective && self.surfaces.iter().any(|s| s.material.texture.is_some());
+        planes.extend(setups.iter().filter(|_| any_textured).map(|(sk, idx, setup)| {
             let mesh = self.surfaces[*sk as usize].mesh;
             let textured = self.surfaces[*sk as usize].material.texture.is_some();
             (textured && self.mode == Mode::Perspective && !mesh.uvs.is_empty()).then(|| {
