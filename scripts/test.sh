@@ -22,6 +22,10 @@ status=${PIPESTATUS[0]}
 echo "== load test (TESSEL_LOAD_REQUESTS=${TESSEL_LOAD_REQUESTS:-40})"
 TESSEL_LOAD_REQUESTS=${TESSEL_LOAD_REQUESTS:-40} cargo test --workspace --test load -- --ignored --nocapture 2>&1 | tee -a "$log"
 [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+# The preview in headless Chromium: first render at /, screenshot, pixel statistics, no errors.
+echo "== browser test"
+./scripts/browser-test.sh 2>&1 | tee -a "$log"
+[ "${PIPESTATUS[0]}" -eq 0 ] || status=1
 set -e
 # One closing line over every test binary.
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }

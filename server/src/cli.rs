@@ -262,12 +262,16 @@ where
         }
     };
     let result = match cli.command {
-        // The README's run command: render the default scene once (a picture on disk, and a
-        // check that rendering works here), then serve it.
-        None => render_default().and_then(|()| match ServeFromEnv::try_parse_from(["tessel"]) {
-            Ok(s) => run_serve(s.args),
-            Err(e) => Err(Fail(2, format!("the environment: {e}"))),
-        }),
+        // The README's run command: start building the preview (in the background; `/` serves
+        // it once built), render the default scene once (a picture on disk, and a check that
+        // rendering works here), then serve it.
+        None => {
+            crate::http::preview::build_in_background();
+            render_default().and_then(|()| match ServeFromEnv::try_parse_from(["tessel"]) {
+                Ok(s) => run_serve(s.args),
+                Err(e) => Err(Fail(2, format!("the environment: {e}"))),
+            })
+        }
         Some(Command::Render { scene, maps, output, outputs, frames, warm, timings, threads }) => run_render(
             &scene,
             maps.as_deref(),

@@ -20,6 +20,7 @@
 
 pub mod metrics;
 pub mod openapi;
+pub mod preview;
 pub mod problem;
 pub mod render;
 pub mod shutdown;
@@ -100,7 +101,7 @@ impl AppState {
 pub fn app(state: AppState) -> Router {
     let body_limit = state.upload.max_body_bytes;
     let router = Router::new()
-        .route("/", get(index))
+        .merge(preview::routes())
         .route("/healthz", get(healthz))
         .route("/metrics", get(metrics::metrics))
         .route("/openapi.json", get(openapi::openapi_json))
@@ -124,15 +125,6 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
 
 fn json_response(body: Vec<u8>) -> Response {
     ([(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], body).into_response()
-}
-
-/// Until the egui preview exists: a page that renders the default scene through the API.
-async fn index() -> Response {
-    (
-        [(header::CONTENT_TYPE, HeaderValue::from_static("text/html; charset=utf-8"))],
-        include_str!("index.html"),
-    )
-        .into_response()
 }
 
 /// `GET /healthz`: `ok` while the service takes work (503 once it shuts down).
