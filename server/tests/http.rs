@@ -2,48 +2,12 @@
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
-use http_body_util::BodyExt;
 use tessel_core::Limits;
-use tessel_server::http::{AppState, app};
-use tower::ServiceExt;
+use tessel_server::http::AppState;
 
-fn state() -> AppState {
-    AppState::new(Limits::default(), 2, 4)
-}
+mod common;
 
-async fn send(state: AppState, req: Request<Body>) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
-    let resp = app(state).oneshot(req).await.expect("the router answers");
-    let (parts, body) = resp.into_parts();
-    let bytes = body.collect().await.expect("body").to_bytes().to_vec();
-    (parts.status, parts.headers, bytes)
-}
-
-fn post_json(route: &str, body: &str) -> Request<Body> {
-    Request::post(route)
-        .header(header::CONTENT_TYPE, "application/json")
-        .body(Body::from(body.to_owned()))
-        .unwrap()
-}
-
-/// A multipart body with the given (name, bytes) parts.
-fn multipart(parts: &[(&str, &[u8])]) -> (String, Vec<u8>) {
-    let boundary = "tessel-test-boundary-7f3a";
-    let mut body = Vec::new();
-    for (name, bytes) in parts {
-        body.extend_from_slice(format!("--{boundary}\r\n").as_bytes());
-        body.extend_from_slice(
-            format!("Content-Disposition: form-data; name=\"{name}\"; filename=\"{name}\"\r\n\r\n")
-                .as_bytes(),
-        );
-        body.extend_from_slice(bytes);
-        body.extend_from_slice(b"\r\n");
-    }
-    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
-    (format!("multipart/form-data; boundary={boundary}"), body)
-}
-
-const SMALL: &str = r#"{ "image": { "width": 32, "height": 24 },
-  "objects": [ { "mesh": { "sphere": { "radius": 1 } }, "transform": { "translate": [0, 0, -4] } } ] }"#;
+use common::{SMALL, multipart, post_json, send, state};
 
 fn problem(bytes: &[u8]) -> serde_json::Value {
     serde_json::from_slice(bytes).expect("a problem document")
