@@ -2,5 +2,6 @@
 
 pub mod glb;
 pub mod harness;
+pub mod operators;
 pub mod random;
 pub mod s1;

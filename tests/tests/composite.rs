@@ -11,19 +11,9 @@ use tessel_core::composite::Operator;
 use tessel_core::image::RgbaImage;
 use tessel_core::output::encode::{Encoding8, png, png_bytes, to_rgba8};
 use tessel_core::{Assets, Cancel, Error, Frame, Limits, render_scene};
+use tessel_tests::operators::OPERATORS;
 use tessel_tests::random::{Rng, random_pixmap};
-use tiny_skia::{BlendMode, Color, Paint, Pixmap, PixmapPaint, Rect, Transform};
-
-/// Every operator, its name in the F/G table and its tiny-skia blend mode.
-const OPERATORS: [(Operator, &str, BlendMode); 7] = [
-    (Operator::Over, "over", BlendMode::SourceOver),
-    (Operator::In, "in", BlendMode::SourceIn),
-    (Operator::Out, "out", BlendMode::SourceOut),
-    (Operator::Atop, "atop", BlendMode::SourceAtop),
-    (Operator::Xor, "xor", BlendMode::Xor),
-    (Operator::Clear, "clear", BlendMode::Clear),
-    (Operator::Set, "set", BlendMode::Source),
-];
+use tiny_skia::{Color, Paint, Pixmap, PixmapPaint, Rect, Transform};
 
 /// The F/G table of the issue, by operator name (written out here, not taken from the core).
 fn table(name: &str, af: f32, ag: f32) -> (f32, f32) {

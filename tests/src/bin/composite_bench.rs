@@ -12,25 +12,15 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use tessel_core::composite::Operator;
 use tessel_core::image::RgbaImage;
+use tessel_tests::operators::OPERATORS;
 use tessel_tests::random::{Rng, random_pixmap};
-use tiny_skia::{BlendMode, Pixmap, PixmapPaint, Transform};
+use tiny_skia::{Pixmap, PixmapPaint, Transform};
 
 const W: u32 = 1920;
 const H: u32 = 1080;
 const WARMUP: usize = 3;
 const RUNS: usize = 30;
-
-const OPERATORS: [(Operator, &str, BlendMode); 7] = [
-    (Operator::Over, "over", BlendMode::SourceOver),
-    (Operator::In, "in", BlendMode::SourceIn),
-    (Operator::Out, "out", BlendMode::SourceOut),
-    (Operator::Atop, "atop", BlendMode::SourceAtop),
-    (Operator::Xor, "xor", BlendMode::Xor),
-    (Operator::Clear, "clear", BlendMode::Clear),
-    (Operator::Set, "set", BlendMode::Source),
-];
 
 /// The same pixels as f32, `v / 255`.
 fn to_float(p: &Pixmap) -> RgbaImage {
