@@ -150,9 +150,10 @@ fn png_bytes(img: &image::RgbImage) -> Vec<u8> {
 fn s1_coarse_psnr_floors_and_filter_ordering() {
     // Measured at 256 × 192, PSNR in dB over the masked px (whole; near / mid / far):
     // nearest 17.753 (25.534 / 13.957 / 10.021), bilinear 17.924 (26.546 / 14.040 / 10.065),
-    // trilinear 26.499 (32.993 / 21.850 / 40.431; 26.226 with the exact log2 λ), anisotropic 47.109 (54.091 / 43.934 / 38.025;
-    // 47.707 with ⌈ratio⌉ probes, before c539e8f took ⌈ratio/2⌉). Floors about 1 dB under.
-    let floors = [("nearest", 16.75), ("bilinear", 16.9), ("trilinear", 25.5), ("anisotropic", 46.1)];
+    // trilinear 26.499 (32.993 / 21.850 / 40.431; 26.226 with the exact log2 λ), anisotropic 47.923 (54.074 / 43.935 / 42.656;
+    // 47.109 when its boxes were blended between ⌊λ⌋ and ⌊λ⌋ + 1, 47.707 with ⌈ratio⌉ probes
+    // before c539e8f took ⌈ratio/2⌉). Floors about 1 dB under.
+    let floors = [("nearest", 16.75), ("bilinear", 16.9), ("trilinear", 25.5), ("anisotropic", 46.9)];
     let mut scores = Vec::new();
     for (filter, floor) in floors {
         let s = s1_score(Variant::Coarse, &s1_scene(&s1_file(Variant::Coarse, filter)));
@@ -172,9 +173,10 @@ fn s1_coarse_psnr_floors_and_filter_ordering() {
 fn s1_fine_psnr_floors_and_filter_ordering() {
     // Measured at 256 × 192 (whole; near / mid / far): nearest 12.367 (14.151 / 10.047 /
     // 10.024), bilinear 14.325 (17.070 / 11.411 / 10.829), trilinear 24.857 (23.506 / 30.720 /
-    // 85.226; 24.504 with the exact log2 λ), anisotropic 37.366 (37.171 / 37.349 / 85.226; 43.061 with ⌈ratio⌉ probes
-    // before c539e8f took ⌈ratio/2⌉). Floors about 1 dB under.
-    let floors = [("nearest", 11.35), ("bilinear", 13.3), ("trilinear", 23.85), ("anisotropic", 36.35)];
+    // 85.226; 24.504 with the exact log2 λ), anisotropic 36.314 (36.861 / 34.892 / 85.226; 37.366
+    // when its boxes were blended between ⌊λ⌋ and ⌊λ⌋ + 1 at 2.2 times the work, 43.061 with
+    // ⌈ratio⌉ probes before c539e8f took ⌈ratio/2⌉). Floors about 1 dB under.
+    let floors = [("nearest", 11.35), ("bilinear", 13.3), ("trilinear", 23.85), ("anisotropic", 35.3)];
     let mut scores = Vec::new();
     for (filter, floor) in floors {
         let s = s1_score(Variant::Fine, &s1_scene(&s1_file(Variant::Fine, filter)));

@@ -19,10 +19,13 @@
 //!   being one pixel) and averages them with equal (box) weights. Each probe is an **area probe**
 //!   ([`area`], [`Texture::area_mip`]): the exact mean of the nearest-texel reconstruction over an
 //!   axis-aligned box the size of its `σ_max/N × σ_min` segment (sides `√((e_x·l)² + (e_y·σ_min)²)`,
-//!   its second moments), in the mip level where the box is one to two texels wide, blended with
-//!   the next. A box may be twice as long as it is wide (3 × 2 texels), which is why half as many
-//!   probes as GL's suffice: on S1, ⌈ratio⌉ probes score 53.2 / 48.4 dB, ⌈ratio/2⌉ 52.9 / 44.7
-//!   and ⌈ratio/4⌉ 51.1 / 35.8, at about 1, 0.7 and 0.6 of the time. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
+//!   its second moments), in the one mip level `⌈λ⌉` where the box's longer side is half a texel
+//!   to one texel, so it overlaps at most 2 × 2 texels (level 0 when magnified). On S1 that
+//!   scores 53.1 / 44.6 dB where blending `⌊λ⌋` and `⌊λ⌋ + 1` with boxes of one to two texels
+//!   (3 × 3 texels each) scored 52.9 / 44.7 at 2.2 times the work. A box may be twice as long as
+//!   it is wide, which is why half as many probes as GL's suffice: on S1, ⌈ratio/2⌉ probes score
+//!   53.1 / 44.6 dB, ⌈ratio/3⌉ 52.2 / 39.0 and ⌈ratio/4⌉ 51.2 / 35.5, at 604, 520 and 470 M
+//!   instructions a frame. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
 //!   (S1 scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
 //!   where bilinear's tent blurs every texel edge by a texel; and the probes tile the footprint
 //!   rather than overlap. The ellipse, rather than GL's "longer of the two columns of `J`", keeps
@@ -330,6 +333,179 @@ pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) ->
     acc.to_array()
 }
 
+/// The level one footprint's area probes read ([`Texture::area_mip`]), chosen once per
+/// lookup: the box in its texels, and whether it is addressed by masks (`repeat` on both axes
+/// of power-of-two sides) and fits in 2 × 2 texels.
+#[derive(Clone, Copy)]
+struct AreaLevel<'a> {
+    level: &'a Level,
+    ext: Vec2,
+    masked: bool,
+    /// Both sides at most one texel, so the box overlaps at most 2 × 2 texels.
+    small: bool,
+    /// `1 / (e_x·e_y)` with each side clamped as [`overlap`] does (a side of 0 counting as 1):
+    /// the fast path's weights are the box's lengths over each texel, normalised once here.
+    inv: f32,
+}
+
+impl<'a> AreaLevel<'a> {
+    fn new(level: &'a Level, ext: Vec2, masked: bool) -> Self {
+        let side = |e: f32| {
+            let e = e.clamp(0.0, 2.0);
+            if e <= 1e-6 { 1.0 } else { e }
+        };
+        let small = ext.x <= 1.0 && ext.y <= 1.0;
+        AreaLevel { level, ext, masked, small, inv: 1.0 / (side(ext.x) * side(ext.y)) }
+    }
+
+    #[inline(always)]
+    fn at(&self, uv: Vec2, mode: Wraps) -> Vec4 {
+        if self.masked {
+            let c = if self.small {
+                area_2x2_repeat_pow2(self.level, uv.x, uv.y, self.ext)
+            } else {
+                area_repeat_pow2(self.level, uv.x, uv.y, self.ext)
+            };
+            if let Some(c) = c {
+                return c * self.inv;
+            }
+        }
+        Vec4::from_array(area(self.level, uv.x, uv.y, self.ext, mode))
+    }
+}
+
+/// [`overlap`] without the normalisation and without branches on the position: the first
+/// texel, and the lengths of the box over it and the next two (summing to the clamped `e` to an
+/// ulp of `e`, so [`AreaLevel::inv`] normalises them; `[1, 0, 0]` for a point). For
+/// `|c| < 2²²`.
+#[inline(always)]
+fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 3]) {
+    let e = e.clamp(0.0, 2.0);
+    let ci = floor_small(c);
+    if e <= 1e-6 {
+        return (int_small(ci), [1.0, 0.0, 0.0]);
+    }
+    // As in `overlap`, in the frame of the texel under `c`; `d` is in [−1, 1).
+    let d = c - ci - 0.5 * e;
+    let back = if d < 0.0 { 1.0 } else { 0.0 };
+    let lo = d + back;
+    // The middle length as what is left of `e`, so the three sum to `e` to an ulp of `e` (not
+    // of `lo`, which is what `hi − lo` would be off by: percents of a box 0.01 texels wide).
+    let (first, last) = ((1.0 - lo).min(e), (lo + e - 2.0).max(0.0));
+    (int_small(ci - back), [first, e - first - last, last])
+}
+
+/// [`area`] under `repeat` on both axes of a level with power-of-two sides (and coordinates
+/// under 2²² in magnitude, else `None`), not yet normalised (see [`AreaLevel::inv`]): the
+/// columns and rows wrapped by a mask, and all nine texels weighed without tests (a zero
+/// weight adds nothing). Equal to the general path to float rounding.
+#[inline(always)]
+fn area_repeat_pow2(level: &Level, u: f32, v: f32, ext: Vec2) -> Option<Vec4> {
+    if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+        return None;
+    }
+    let (w, h) = (level.width, level.height);
+    let x = (u - floor_small(u)) * w as f32;
+    let y = (v - floor_small(v)) * h as f32;
+    let (x0, wx) = overlap_lengths(x, ext.x);
+    let (y0, wy) = overlap_lengths(y, ext.y);
+    let (mx, my) = (w as i32 - 1, h as i32 - 1);
+    let cols = [(x0 & mx) as usize, ((x0 + 1) & mx) as usize, ((x0 + 2) & mx) as usize];
+    let wu = w as usize;
+    let rows = [(y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu, ((y0 + 2) & my) as usize * wu];
+    let t = &level.texels;
+    // Columns are below `w`, rows below `h·w`: in bounds when the level is consistent.
+    if t.len() != wu * h as usize {
+        return None;
+    }
+    // SAFETY: `i = row + col < (h − 1)·w + w = t.len()`, checked just above.
+    let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
+    let mut acc = Vec4::ZERO;
+    for (&r, &wj) in rows.iter().zip(&wy) {
+        let row = wx[0] * at(r + cols[0]) + wx[1] * at(r + cols[1]) + wx[2] * at(r + cols[2]);
+        acc += wj * row;
+    }
+    Some(acc)
+}
+
+/// [`overlap_lengths`] for a box at most one texel wide (`e ≤ 1`): two texels.
+#[inline(always)]
+fn overlap_lengths2(c: f32, e: f32) -> (i32, [f32; 2]) {
+    let ci = floor_small(c);
+    if e <= 1e-6 {
+        return (int_small(ci), [1.0, 0.0]);
+    }
+    let d = c - ci - 0.5 * e;
+    let back = if d < 0.0 { 1.0 } else { 0.0 };
+    let first = (1.0 - (d + back)).min(e);
+    // The second as what is left of `e`: the two sum to `e` to an ulp of `e`.
+    (int_small(ci - back), [first, e - first])
+}
+
+/// [`area_repeat_pow2`] for a box of at most one texel a side: 2 × 2 texels.
+#[inline(always)]
+fn area_2x2_repeat_pow2(level: &Level, u: f32, v: f32, ext: Vec2) -> Option<Vec4> {
+    if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+        return None;
+    }
+    let (w, h) = (level.width, level.height);
+    let x = (u - floor_small(u)) * w as f32;
+    let y = (v - floor_small(v)) * h as f32;
+    let (x0, wx) = overlap_lengths2(x, ext.x);
+    let (y0, wy) = overlap_lengths2(y, ext.y);
+    let (mx, my) = (w as i32 - 1, h as i32 - 1);
+    let (c0, c1) = ((x0 & mx) as usize, ((x0 + 1) & mx) as usize);
+    let wu = w as usize;
+    let (r0, r1) = ((y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu);
+    let t = &level.texels;
+    if t.len() != wu * h as usize {
+        return None;
+    }
+    // SAFETY: `row + col < (h − 1)·w + w = t.len()`, checked just above.
+    let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
+    let top = wx[0] * at(r0 + c0) + wx[1] * at(r0 + c1);
+    let bottom = wx[0] * at(r1 + c0) + wx[1] * at(r1 + c1);
+    Some(wy[0] * top + wy[1] * bottom)
+}
+
+/// The `n` probes of [`Texture::anisotropic`] along `axis` (uv units, one pixel across) around
+/// `uv`, averaged, for a level addressed by masks whose boxes fit in 2 × 2 texels: the centre
+/// is reduced and scaled to texels once and the probes stepped from it (the masks wrap them),
+/// so a probe costs its four texels and their weights. `None` (the general path) for
+/// coordinates of 2²² or more, or an inconsistent level.
+#[inline(always)]
+fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis: Vec2, n: u32) -> Option<Vec4> {
+    let level = plan.level;
+    let (w, h) = (level.width, level.height);
+    let wu = w as usize;
+    let t = &level.texels;
+    if !(uv.x.abs() < 4_194_304.0 && uv.y.abs() < 4_194_304.0) || t.len() != wu * h as usize {
+        return None;
+    }
+    let (wf, hf) = (w as f32, h as f32);
+    let (xc, yc) = ((uv.x - floor_small(uv.x)) * wf, (uv.y - floor_small(uv.y)) * hf);
+    // |axis| is a pixel's footprint: within the level's 2²² range whenever the box fits.
+    let (sx, sy) = (axis.x * wf, axis.y * hf);
+    let (mx, my) = (w as i32 - 1, h as i32 - 1);
+    // SAFETY: every index is `row + col` with `col ≤ w − 1`, `row ≤ (h − 1)·w`, so below
+    // `w·h = t.len()`, checked above.
+    let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
+    let step = 1.0 / n as f32;
+    let mut acc = Vec4::ZERO;
+    for k in 0..n {
+        let o = (k as f32 + 0.5) * step - 0.5;
+        let (x, y) = (xc + o * sx, yc + o * sy);
+        let (x0, wx) = overlap_lengths2(x, plan.ext.x);
+        let (y0, wy) = overlap_lengths2(y, plan.ext.y);
+        let (c0, c1) = ((x0 & mx) as usize, ((x0 + 1) & mx) as usize);
+        let (r0, r1) = ((y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu);
+        let top = wx[0] * at(r0 + c0) + wx[1] * at(r0 + c1);
+        let bottom = wx[0] * at(r1 + c0) + wx[1] * at(r1 + c1);
+        acc += wy[0] * top + wy[1] * bottom;
+    }
+    Some(acc * (plan.inv * step))
+}
+
 /// One lookup of [`Texture::sample_many`]: where, and the footprint of the sample (the
 /// derivatives of `uv` along one sample step in x and in y).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -348,24 +524,28 @@ impl Texture {
     /// (`λ = log2` of the longer side) blended by the fraction, the box scaled to each.
     pub fn area_mip(&self, uv: Vec2, ext0: Vec2, mode: impl Into<Wraps>) -> [f32; 4] {
         let mode = mode.into();
-        let Some(base) = self.levels.first() else { return [0.0; 4] };
+        match self.area_plan(ext0, mode, true) {
+            Some(plan) => plan.at(uv, mode).to_array(),
+            None => [0.0; 4],
+        }
+    }
+
+    /// The level and box of [`Texture::area_mip`] for a box `ext0` level-0 texels wide: the same
+    /// for every probe of one footprint, so chosen once per lookup. `None` without levels.
+    #[inline(always)]
+    fn area_plan(&self, ext0: Vec2, mode: Wraps, fast: bool) -> Option<AreaLevel<'_>> {
+        let base = self.levels.first()?;
         let lambda = self.clamp_lambda(log2(ext0.x.max(ext0.y)));
+        // ⌈λ⌉ (at most the last level, as λ is): the level where the longer side is half a
+        // texel to one texel.
         let k = lambda as usize;
-        let t = lambda - k as f32;
-        let probe = |level: &Level| {
-            let scale =
-                Vec2::new(level.width as f32 / base.width as f32, level.height as f32 / base.height as f32);
-            area(level, uv.x, uv.y, ext0 * scale, mode)
-        };
-        let Some(a) = self.level(k) else { return [0.0; 4] };
-        let near = probe(a);
-        if t <= 0.0 {
-            return near;
-        }
-        match self.level(k + 1) {
-            Some(b) => lerp4(near, probe(b), t),
-            None => near,
-        }
+        let k = if lambda > k as f32 { k + 1 } else { k };
+        let level = self.level(k)?;
+        let scale =
+            Vec2::new(level.width as f32 / base.width as f32, level.height as f32 / base.height as f32);
+        let repeat = mode.u == Wrap::Repeat && mode.v == Wrap::Repeat;
+        let masked = fast && repeat && level.width.is_power_of_two() && level.height.is_power_of_two();
+        Some(AreaLevel::new(level, ext0 * scale, masked))
     }
 
     /// GL's scale factor `ρ`: the longer of the two pixel derivatives, in level-0 texels. NaN
@@ -424,7 +604,21 @@ impl Texture {
         max_probes: u32,
         mode: impl Into<Wraps>,
     ) -> [f32; 4] {
-        let mode = mode.into();
+        self.anisotropic_with(uv, duv_dx, duv_dy, max_probes, mode.into(), true)
+    }
+
+    /// [`Texture::anisotropic`], through the mask-addressed fast paths where they apply when
+    /// `fast` (the tests compare both ways).
+    #[inline(always)]
+    fn anisotropic_with(
+        &self,
+        uv: Vec2,
+        duv_dx: Vec2,
+        duv_dy: Vec2,
+        max_probes: u32,
+        mode: Wraps,
+        fast: bool,
+    ) -> [f32; 4] {
         let Some(base) = self.levels.first() else { return [0.0; 4] };
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         let (w, h) = (base.width as f32, base.height as f32);
@@ -449,7 +643,10 @@ impl Texture {
         // One probe per two units of ratio (each probe's box may be 2:1). A ratio at most 0.001
         // above an even integer takes that many halves, so rounding never adds a probe.
         let n = if ratio.is_finite() {
-            (ratio * 0.5 - 1e-3).ceil().clamp(1.0, max_probes as f32) as u32
+            // ⌈·⌉ of a value in [1, 16] by truncation (no library call on baseline x86-64).
+            let r = (ratio * 0.5 - 1e-3).clamp(1.0, max_probes as f32);
+            let t = r as u32;
+            if (t as f32) < r { t + 1 } else { t }
         } else {
             max_probes
         };
@@ -465,18 +662,25 @@ impl Texture {
             ((e.x * along) * (e.x * along) + (e.y * s_min) * (e.y * s_min)).sqrt(),
             ((e.y * along) * (e.y * along) + (e.x * s_min) * (e.x * s_min)).sqrt(),
         );
+        let Some(plan) = self.area_plan(ext, mode, fast) else { return [0.0; 4] };
         if n <= 1 {
-            return self.area_mip(uv, ext, mode);
+            return plan.at(uv, mode).to_array();
         }
         // The whole axis (one pixel across) in uv units.
         let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
+        if plan.masked
+            && plan.small
+            && let Some(c) = probes_2x2_repeat_pow2(&plan, uv, axis, n)
+        {
+            return c.to_array();
+        }
         // Offsets are added to coordinates reduced by whole periods, so they keep their precision.
         let reduced = |c: f32, m: Wrap| if m == Wrap::Clamp { c } else { reduce(c, m) };
         let centre = Vec2::new(reduced(uv.x, mode.u), reduced(uv.y, mode.v));
         let mut acc = Vec4::ZERO;
         for k in 0..n {
             let o = (k as f32 + 0.5) / n as f32 - 0.5;
-            acc += Vec4::from_array(self.area_mip(centre + o * axis, ext, mode));
+            acc += plan.at(centre + o * axis, mode);
         }
         (acc / n as f32).to_array()
     }
@@ -806,6 +1010,43 @@ mod tests {
     }
 
     /// A checker of `n` × `n` texels with checks of `c` texels, and its mip chain.
+    #[test]
+    fn the_anisotropic_fast_paths_are_the_general_one_to_rounding() {
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut t = checker(64, 4);
+        // Texels that differ everywhere, so every weight shows.
+        for (i, c) in t.levels[0].texels.iter_mut().enumerate() {
+            *c = [c[0], (i % 7) as f32 / 7.0, (i % 64) as f32 / 64.0, 1.0];
+        }
+        t.levels.truncate(1);
+        t.build_mips();
+        let (mut worst, mut fast_probes) = (0f32, 0);
+        for k in 0..20_000 {
+            let uv = Vec2::new((next() - 0.5) * 40.0, (next() - 0.5) * 40.0);
+            // Footprints from magnified to 16:1 and beyond, at every angle.
+            let len = 2f32.powf(next() * 12.0 - 9.0);
+            let (ang, ratio) = (next() * std::f32::consts::TAU, 1.0 + next() * 30.0);
+            let major = Vec2::from_angle(ang) * len;
+            let minor = major.perp() / ratio;
+            let (dx, dy) = if k % 2 == 0 { (major, minor) } else { (minor + major * 0.3, major) };
+            let fast = t.anisotropic_with(uv, dx, dy, 16, Wraps::from(Wrap::Repeat), true);
+            let general = t.anisotropic_with(uv, dx, dy, 16, Wraps::from(Wrap::Repeat), false);
+            for c in 0..4 {
+                worst = worst.max((fast[c] - general[c]).abs());
+            }
+            fast_probes += usize::from(fast != general);
+        }
+        assert!(worst < 2e-5, "{worst}");
+        // The fast paths ran (their rounding differs from the general path's somewhere).
+        assert!(fast_probes > 1000, "{fast_probes}");
+    }
+
     fn checker(n: u32, c: u32) -> Texture {
         let texels = (0..n * n)
             .map(|k| {
