@@ -127,32 +127,6 @@ fn floor(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
-/// `log2 x` to about 1e-7 relative for finite `x > 0` (−∞ for 0, negative or NaN; ∞ for ∞), with
-/// no library call: the exponent from the bits, the mantissa (scaled into `[√½, √2)`) from the
-/// series `ln m = 2·atanh s`, `s = (m − 1)/(m + 1)`, `|s| ≤ 0.172`, to the s⁷ term.
-#[inline(always)]
-pub(crate) fn log2(x: f32) -> f32 {
-    if x.is_nan() || x <= 0.0 {
-        return f32::NEG_INFINITY;
-    }
-    if x == f32::INFINITY {
-        return x;
-    }
-    // Subnormals: scale up first.
-    let (x, bias) = if x < f32::MIN_POSITIVE { (x * (1u64 << 32) as f32, 32) } else { (x, 0) };
-    let bits = x.to_bits();
-    let mut e = ((bits >> 23) & 0xff) as i32 - 127 - bias;
-    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
-    if m > std::f32::consts::SQRT_2 {
-        m *= 0.5;
-        e += 1;
-    }
-    let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    let ln = 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0))));
-    e as f32 + ln * std::f32::consts::LOG2_E
-}
-
 /// `log2 ρ` as texture units compute the level of detail: the exponent of `ρ` plus its
 /// mantissa read as a linear fraction (`ρ = 2^e·m`, `m ∈ [1, 2)` gives `e + m − 1`). Exact at
 /// powers of two, at most 0.086 below `log2` in between (GL allows approximating the level of
@@ -172,6 +146,18 @@ pub(crate) fn texture_unit_log2(rho: f32) -> f32 {
     let e = ((bits >> 23) & 0xff) as i32 - 127;
     let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
     e as f32 + (m - 1.0)
+}
+
+/// `⌈log2 x⌉` for `x > 1` from the bits (exact: the exponent, plus one unless the mantissa is
+/// 1); 0 for `x ≤ 1` or NaN (magnification), a large value for `∞` (the caller clamps it).
+#[inline(always)]
+fn ceil_log2(x: f32) -> usize {
+    if !(x > 1.0) {
+        return 0;
+    }
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xff) as usize - 127;
+    e + usize::from(bits & 0x007f_ffff != 0)
 }
 
 #[inline(always)]
@@ -343,19 +329,21 @@ struct AreaLevel<'a> {
     masked: bool,
     /// Both sides at most one texel, so the box overlaps at most 2 × 2 texels.
     small: bool,
-    /// `1 / (e_x·e_y)` with each side clamped as [`overlap`] does (a side of 0 counting as 1):
-    /// the fast path's weights are the box's lengths over each texel, normalised once here.
-    inv: f32,
+    /// `e_x·e_y` with each side clamped as [`overlap`] does (a side of 0 counting as 1): the
+    /// fast paths' weights are the box's lengths over each texel, normalised by this once.
+    area: f32,
+    /// This level's size over level 0's, per axis.
+    scale: Vec2,
 }
 
 impl<'a> AreaLevel<'a> {
-    fn new(level: &'a Level, ext: Vec2, masked: bool) -> Self {
+    fn new(level: &'a Level, ext: Vec2, scale: Vec2, masked: bool) -> Self {
         let side = |e: f32| {
             let e = e.clamp(0.0, 2.0);
             if e <= 1e-6 { 1.0 } else { e }
         };
         let small = ext.x <= 1.0 && ext.y <= 1.0;
-        AreaLevel { level, ext, masked, small, inv: 1.0 / (side(ext.x) * side(ext.y)) }
+        AreaLevel { level, ext, masked, small, area: side(ext.x) * side(ext.y), scale }
     }
 
     #[inline(always)]
@@ -367,7 +355,7 @@ impl<'a> AreaLevel<'a> {
                 area_repeat_pow2(self.level, uv.x, uv.y, self.ext)
             };
             if let Some(c) = c {
-                return c * self.inv;
+                return c / self.area;
             }
         }
         Vec4::from_array(area(self.level, uv.x, uv.y, self.ext, mode))
@@ -376,7 +364,7 @@ impl<'a> AreaLevel<'a> {
 
 /// [`overlap`] without the normalisation and without branches on the position: the first
 /// texel, and the lengths of the box over it and the next two (summing to the clamped `e` to an
-/// ulp of `e`, so [`AreaLevel::inv`] normalises them; `[1, 0, 0]` for a point). For
+/// ulp of `e`, so [`AreaLevel::area`] normalises them; `[1, 0, 0]` for a point). For
 /// `|c| < 2²²`.
 #[inline(always)]
 fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 3]) {
@@ -396,7 +384,7 @@ fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 3]) {
 }
 
 /// [`area`] under `repeat` on both axes of a level with power-of-two sides (and coordinates
-/// under 2²² in magnitude, else `None`), not yet normalised (see [`AreaLevel::inv`]): the
+/// under 2²² in magnitude, else `None`), not yet normalised (see [`AreaLevel::area`]): the
 /// columns and rows wrapped by a mask, and all nine texels weighed without tests (a zero
 /// weight adds nothing). Equal to the general path to float rounding.
 #[inline(always)]
@@ -468,13 +456,14 @@ fn area_2x2_repeat_pow2(level: &Level, u: f32, v: f32, ext: Vec2) -> Option<Vec4
     Some(wy[0] * top + wy[1] * bottom)
 }
 
-/// The `n` probes of [`Texture::anisotropic`] along `axis` (uv units, one pixel across) around
+/// The `n` probes of [`Texture::anisotropic`] along `axis0` (level-0 texels, one pixel across;
+/// `step` is `1/n`) around
 /// `uv`, averaged, for a level addressed by masks whose boxes fit in 2 × 2 texels: the centre
 /// is reduced and scaled to texels once and the probes stepped from it (the masks wrap them),
 /// so a probe costs its four texels and their weights. `None` (the general path) for
 /// coordinates of 2²² or more, or an inconsistent level.
 #[inline(always)]
-fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis: Vec2, n: u32) -> Option<Vec4> {
+fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Option<Vec4> {
     let level = plan.level;
     let (w, h) = (level.width, level.height);
     let wu = w as usize;
@@ -484,13 +473,12 @@ fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis: Vec2, n: u32) ->
     }
     let (wf, hf) = (w as f32, h as f32);
     let (xc, yc) = ((uv.x - floor_small(uv.x)) * wf, (uv.y - floor_small(uv.y)) * hf);
-    // |axis| is a pixel's footprint: within the level's 2²² range whenever the box fits.
-    let (sx, sy) = (axis.x * wf, axis.y * hf);
+    // The axis in this level's texels: at most `n` of them, as each probe's box fits in one.
+    let (sx, sy) = (axis0.x * plan.scale.x, axis0.y * plan.scale.y);
     let (mx, my) = (w as i32 - 1, h as i32 - 1);
     // SAFETY: every index is `row + col` with `col ≤ w − 1`, `row ≤ (h − 1)·w`, so below
     // `w·h = t.len()`, checked above.
     let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
-    let step = 1.0 / n as f32;
     let mut acc = Vec4::ZERO;
     for k in 0..n {
         let o = (k as f32 + 0.5) * step - 0.5;
@@ -503,7 +491,7 @@ fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis: Vec2, n: u32) ->
         let bottom = wx[0] * at(r1 + c0) + wx[1] * at(r1 + c1);
         acc += wy[0] * top + wy[1] * bottom;
     }
-    Some(acc * (plan.inv * step))
+    Some(acc * (step / plan.area))
 }
 
 /// One lookup of [`Texture::sample_many`]: where, and the footprint of the sample (the
@@ -535,17 +523,15 @@ impl Texture {
     #[inline(always)]
     fn area_plan(&self, ext0: Vec2, mode: Wraps, fast: bool) -> Option<AreaLevel<'_>> {
         let base = self.levels.first()?;
-        let lambda = self.clamp_lambda(log2(ext0.x.max(ext0.y)));
-        // ⌈λ⌉ (at most the last level, as λ is): the level where the longer side is half a
-        // texel to one texel.
-        let k = lambda as usize;
-        let k = if lambda > k as f32 { k + 1 } else { k };
-        let level = self.level(k)?;
+        // ⌈λ⌉, λ = log2 of the longer side clamped to the levels: the level where that side is
+        // half a texel to one texel.
+        let last = self.level_count().saturating_sub(1);
+        let level = self.level(ceil_log2(ext0.x.max(ext0.y)).min(last))?;
         let scale =
             Vec2::new(level.width as f32 / base.width as f32, level.height as f32 / base.height as f32);
         let repeat = mode.u == Wrap::Repeat && mode.v == Wrap::Repeat;
         let masked = fast && repeat && level.width.is_power_of_two() && level.height.is_power_of_two();
-        Some(AreaLevel::new(level, ext0 * scale, masked))
+        Some(AreaLevel::new(level, ext0 * scale, scale, masked))
     }
 
     /// GL's scale factor `ρ`: the longer of the two pixel derivatives, in level-0 texels. NaN
@@ -657,7 +643,8 @@ impl Texture {
         let e = e.try_normalize().unwrap_or(if m00 >= m11 { Vec2::X } else { Vec2::Y });
         // Each probe covers a 1/n-th of the major axis and all of the minor one: the box around
         // that rectangle, in level-0 texels.
-        let along = s_max / n as f32;
+        let step = 1.0 / n as f32;
+        let along = s_max * step;
         let ext = Vec2::new(
             ((e.x * along) * (e.x * along) + (e.y * s_min) * (e.y * s_min)).sqrt(),
             ((e.y * along) * (e.y * along) + (e.x * s_min) * (e.x * s_min)).sqrt(),
@@ -666,14 +653,14 @@ impl Texture {
         if n <= 1 {
             return plan.at(uv, mode).to_array();
         }
-        // The whole axis (one pixel across) in uv units.
-        let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
         if plan.masked
             && plan.small
-            && let Some(c) = probes_2x2_repeat_pow2(&plan, uv, axis, n)
+            && let Some(c) = probes_2x2_repeat_pow2(&plan, uv, e * s_max, n, step)
         {
             return c.to_array();
         }
+        // The whole axis (one pixel across) in uv units.
+        let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
         // Offsets are added to coordinates reduced by whole periods, so they keep their precision.
         let reduced = |c: f32, m: Wrap| if m == Wrap::Clamp { c } else { reduce(c, m) };
         let centre = Vec2::new(reduced(uv.x, mode.u), reduced(uv.y, mode.v));
@@ -746,23 +733,21 @@ mod tests {
     }
 
     #[test]
-    fn the_fast_log2_and_floor_are_exact_enough() {
-        let mut worst = 0.0f32;
-        let mut x = 1e-30f32;
-        while x < 1e30 {
-            worst = worst.max((log2(x) - x.log2()).abs() / x.log2().abs().max(1.0));
-            x *= 1.0137;
-        }
-        assert!(worst < 3e-7, "{worst}");
-        assert_eq!(log2(1.0), 0.0);
-        assert_eq!(log2(8.0), 3.0);
-        assert_eq!(log2(0.0), f32::NEG_INFINITY);
-        assert_eq!(log2(f32::NAN), f32::NEG_INFINITY);
-        assert_eq!(log2(f32::INFINITY), f32::INFINITY);
-        assert!((log2(1e-40) - 1e-40f32.log2()).abs() < 1e-4);
+    fn the_fast_floor_is_exact() {
         for v in [-2.5f32, -2.0, -0.5, -0.0, 0.0, 0.3, 1.0, 7.9999, 8192.5, -8193.25] {
             assert_eq!(floor(v), v.floor(), "{v}");
         }
+    }
+
+    #[test]
+    fn ceil_log2_is_exact() {
+        for x in [1.0000001f32, 1.5, 2.0, 2.0000002, 3.0, 4.0, 1000.0, 1024.0, 1025.0, 1e30] {
+            assert_eq!(ceil_log2(x), x.log2().ceil() as usize, "{x}");
+        }
+        for x in [1.0f32, 0.7, 0.0, -3.0, f32::NAN, f32::NEG_INFINITY] {
+            assert_eq!(ceil_log2(x), 0, "{x}");
+        }
+        assert!(ceil_log2(f32::INFINITY) >= 128);
     }
 
     #[test]
