@@ -152,7 +152,7 @@ pub(crate) fn texture_unit_log2(rho: f32) -> f32 {
 /// 1); 0 for `x ≤ 1` or NaN (magnification), a large value for `∞` (the caller clamps it).
 #[inline(always)]
 fn ceil_log2(x: f32) -> usize {
-    if !(x > 1.0) {
+    if x.is_nan() || x <= 1.0 {
         return 0;
     }
     let bits = x.to_bits();
