@@ -67,6 +67,24 @@ pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32,
     }
 }
 
+/// The resolve of a tile shaded at one sample per pixel straight into `dst` (its `w × h`
+/// pixels at column `x0` of `dst.color`'s rows): composites them over `dst.over` in place, and
+/// copies the tile's depth.
+pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
+    let (w, h) = (w as usize, h as usize);
+    for row in 0..h {
+        let d = row * dst.stride + dst.x0;
+        if let Some(bg) = dst.over {
+            for c in &mut dst.color[d..d + w] {
+                *c = Operator::Over.pixel(*c, bg);
+            }
+        }
+        if let Some(dd) = dst.depth.as_deref_mut() {
+            dd[d..d + w].copy_from_slice(&depth[row * w..(row + 1) * w]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -13,9 +13,9 @@ use super::prepare::{LayerPlan, Prepared};
 use crate::cancel::Cancel;
 use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
-use crate::output::resolve::{Dest, box_filter};
+use crate::output::resolve::{self, Dest, box_filter};
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
-use crate::shade::{ShadeContext, ShadeScratch, Surface};
+use crate::shade::{ShadeContext, ShadeScratch, Surface, TileOut};
 
 /// Tile side in samples, before rounding to whole pixels.
 const TILE_SAMPLES: u32 = 64;
@@ -96,10 +96,19 @@ pub fn render_layer(
         .collect();
     let stats =
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
-            ctx.shade_tile(vis, scratch, samples);
+            let x0 = (vis.rect.x0 / s) as usize;
+            if s == 1 {
+                // One sample per pixel: shaded where the pixels go, no tile buffer and no copy.
+                ctx.shade_tile(vis, scratch, TileOut { buf: &mut band_c[x0..], stride: w });
+                let depth = if target.depth { Some(&mut **band_d) } else { None };
+                let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
+                resolve::in_place(vis.depth, vis.rect.w, vis.rect.h, dst);
+                return;
+            }
+            samples.resize((vis.rect.w * vis.rect.h) as usize, [0.0; 4]);
+            ctx.shade_tile(vis, scratch, TileOut { buf: samples, stride: vis.rect.w as usize });
             let depth = if target.depth { Some(&mut **band_d) } else { None };
-            let dst =
-                Dest { color: band_c, depth, stride: w, x0: (vis.rect.x0 / s) as usize, over: target.over };
+            let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
         })?;
     let color = RgbaImage { width: p.width, height: p.height, pixels: color };

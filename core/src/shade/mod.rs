@@ -98,6 +98,16 @@ pub struct ShadeContext<'a> {
     pub maps: &'a [Texture],
 }
 
+/// Where [`ShadeContext::shade_tile`] writes a tile: sample `(i, j)` at `buf[j · stride + i]`
+/// (a tile-sized buffer with `stride` = its width, or the tile's place in a frame-sized one).
+#[derive(Debug)]
+pub struct TileOut<'a> {
+    /// The samples, from the tile's first.
+    pub buf: &'a mut [[f32; 4]],
+    /// Distance between rows.
+    pub stride: usize,
+}
+
 /// Reusable per-worker memory of [`ShadeContext::shade_tile`].
 #[derive(Debug, Default)]
 pub struct ShadeScratch {
@@ -117,18 +127,24 @@ impl<'a> ShadeContext<'a> {
         self.surfaces.partition_point(|s| s.first_id <= id).saturating_sub(1)
     }
 
-    /// Shades every sample of `vis` into `out`: premultiplied linear RGBA, row-major within the
-    /// tile (transparent black where no triangle is).
+    /// Shades every sample of `vis` into `out`: premultiplied linear RGBA, sample `(i, j)` of
+    /// the tile at `out.buf[j · out.stride + i]` (transparent black where no triangle is; every
+    /// sample of the tile is written, nothing else).
+    ///
+    /// # Panics
+    /// If `out.buf` is shorter than `(h − 1) · stride + w` for the tile's `w × h` (a caller's bug).
     ///
     /// Three passes over the tile, so that the per-triangle setups (long dependent chains with
     /// a division) are independent of one another and overlap in the CPU: find the runs of
     /// samples per triangle, set every run's triangle up, then shade the samples.
-    pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch, out: &mut Vec<[f32; 4]>) {
+    pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch, out: TileOut<'_>) {
         let r = vis.rect;
-        let n = (r.w * r.h) as usize;
-        out.clear();
-        out.resize(n, [0.0; 4]);
+        let (w, stride) = (r.w as usize, out.stride);
+        let out = out.buf;
         if self.surfaces.is_empty() {
+            for j in 0..r.h as usize {
+                out[j * stride..j * stride + w].fill([0.0; 4]);
+            }
             return;
         }
         // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
@@ -136,7 +152,6 @@ impl<'a> ShadeContext<'a> {
         slot.clear();
         ids.clear();
         // A run continues to the right, or straight down from the row above.
-        let w = r.w as usize;
         let mut last = EMPTY;
         for (k, &id) in vis.ids.iter().enumerate() {
             let s = if id == EMPTY {
@@ -197,6 +212,7 @@ impl<'a> ShadeContext<'a> {
         for j in 0..r.h {
             let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
             let row = (j * r.w) as usize;
+            let orow = j as usize * stride;
             let line = &slot[row..row + w];
             let mut i0 = 0usize;
             while i0 < w {
@@ -204,7 +220,10 @@ impl<'a> ShadeContext<'a> {
                 let len = line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0);
                 let (i1, span) = (i0 + len, i0..i0 + len);
                 i0 = i1;
-                let Some((sk, idx, setup)) = setups.get(run as usize) else { continue };
+                let Some((sk, idx, setup)) = setups.get(run as usize) else {
+                    out[orow + span.start..orow + span.end].fill([0.0; 4]);
+                    continue;
+                };
                 let surface = &self.surfaces[*sk as usize];
                 let idx = idx.map(|i| i as usize);
                 let plane = planes.get(run as usize).and_then(Option::as_ref);
@@ -217,7 +236,7 @@ impl<'a> ShadeContext<'a> {
                 let Some((t, map, plane)) = batch else {
                     for i in span {
                         let x = ndc_x(i as u32);
-                        out[row + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
+                        out[orow + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
                     }
                     continue;
                 };
@@ -238,7 +257,7 @@ impl<'a> ShadeContext<'a> {
                     // The plane's horizon runs through this run: the general path handles it.
                     for i in span {
                         let x = ndc_x(i as u32);
-                        out[row + i] = self.shade_sample(surface, idx, setup, None, [x, y], [sx, sy]);
+                        out[orow + i] = self.shade_sample(surface, idx, setup, None, [x, y], [sx, sy]);
                     }
                     continue;
                 }
@@ -246,7 +265,7 @@ impl<'a> ShadeContext<'a> {
                 let color = surface.material.color.extend(surface.material.alpha);
                 for (i, texel) in span.zip(texels.iter()) {
                     let base = color * Vec4::from_array(*texel);
-                    out[row + i] = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
+                    out[orow + i] = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
                 }
             }
         }

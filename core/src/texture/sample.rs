@@ -24,7 +24,7 @@
 //!   scores 53.1 / 44.6 dB where blending `⌊λ⌋` and `⌊λ⌋ + 1` with boxes of one to two texels
 //!   (3 × 3 texels each) scored 52.9 / 44.7 at 2.2 times the work. A box may be twice as long as
 //!   it is wide, which is why half as many probes as GL's suffice: on S1, ⌈ratio/2⌉ probes score
-//!   53.1 / 44.6 dB, ⌈ratio/3⌉ 52.2 / 39.0 and ⌈ratio/4⌉ 51.2 / 35.5, at 604, 520 and 470 M
+//!   53.1 / 44.6 dB, ⌈ratio/3⌉ 52.2 / 39.0 and ⌈ratio/4⌉ 51.2 / 35.5, at 586, 522 and 491 M
 //!   instructions a frame. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
 //!   (S1 scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
 //!   where bilinear's tent blurs every texel edge by a texel; and the probes tile the footprint
