@@ -6,7 +6,6 @@
 //! hot in cache. Only the resolved pixels are ever stored at frame size.
 
 use glam::Vec4;
-use rayon::prelude::*;
 
 use super::frame::LayerImage;
 use super::prepare::{LayerPlan, Prepared};
@@ -40,14 +39,13 @@ pub fn render_layer(
     let s = p.samples_per_axis;
     let grid = Viewport { width: p.width * s, height: p.height * s };
     let objects: Vec<_> = plan.objects.iter().map(|&o| &p.objects[o]).collect();
-    let clips: Vec<Vec<Vec4>> = objects
+    let (clips, screens): (Vec<Vec<Vec4>>, Vec<_>) = objects
         .iter()
         .map(|o| {
             let mvp = (p.view_proj * o.model.as_dmat4()).as_mat4();
-            o.mesh.positions.par_iter().with_min_len(8192).map(|&v| mvp * v.extend(1.0)).collect()
+            vertex::transform_and_project(&o.mesh.positions, mvp, grid)
         })
-        .collect();
-    let screens: Vec<_> = clips.iter().map(|c| vertex::project(c, grid)).collect();
+        .unzip();
     let mut draws = Vec::with_capacity(objects.len());
     let mut surfaces = Vec::with_capacity(objects.len());
     let mut first_id = 0u32;

@@ -5,7 +5,7 @@
 //! an outcode whose bits say which clip planes (near, far, the x/y guard band) it is outside.
 //! Triangles whose three outcodes are zero never see [`super::clip`].
 
-use glam::Vec4;
+use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::{GUARD, ONE, Viewport};
@@ -84,15 +84,61 @@ pub fn to_window(c: Vec4, vp: Viewport) -> ScreenVertex {
     ScreenVertex { x: snap(sx), y: snap(sy), z: z.clamp(0.0, 1.0), out: 0 }
 }
 
+/// The window-space vertex of one clip-space point (outside some plane: only its outcode).
+#[inline(always)]
+fn screen_vertex(c: Vec4, vp: Viewport) -> ScreenVertex {
+    let out = outcode(c);
+    if out == 0 { to_window(c, vp) } else { ScreenVertex { out, ..Default::default() } }
+}
+
 /// Projects every vertex (in parallel for large meshes).
 pub fn project(clip: &[Vec4], vp: Viewport) -> Vec<ScreenVertex> {
-    let one = |&c: &Vec4| {
-        let out = outcode(c);
-        if out == 0 { to_window(c, vp) } else { ScreenVertex { out, ..Default::default() } }
-    };
+    let one = |&c: &Vec4| screen_vertex(c, vp);
     if clip.len() < 16_384 {
         clip.iter().map(one).collect()
     } else {
         clip.par_iter().with_min_len(8192).map(one).collect()
+    }
+}
+
+/// The vertex stage in one pass: every object-space position through `mvp` to clip space,
+/// and on to window space while it is still in registers (in parallel for large meshes).
+/// The same as `project` of the transformed points, without reading them back.
+pub fn transform_and_project(positions: &[Vec3], mvp: Mat4, vp: Viewport) -> (Vec<Vec4>, Vec<ScreenVertex>) {
+    let one = |&p: &Vec3| {
+        let c = mvp * p.extend(1.0);
+        (c, screen_vertex(c, vp))
+    };
+    if positions.len() < 16_384 {
+        positions.iter().map(one).unzip()
+    } else {
+        positions.par_iter().with_min_len(8192).map(one).unzip()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_one_pass_vertex_stage_is_transform_then_project() {
+        use crate::geometry::camera::{look_at, perspective};
+        let view = look_at(glam::DVec3::new(0.3, 2.0, 4.0), glam::DVec3::ZERO, glam::DVec3::Y).unwrap();
+        let mvp = (perspective(60.0, 1.5, 0.1, 50.0) * view).as_mat4();
+        let vp = Viewport { width: 640, height: 480 };
+        // Serial and parallel sizes; points in front, behind the eye and far outside the band.
+        for n in [100usize, 40_000] {
+            let positions: Vec<Vec3> = (0..n)
+                .map(|i| {
+                    let t = i as f32 / n as f32;
+                    Vec3::new((t * 91.0).sin() * 30.0, (t * 37.0).cos() * 3.0, (t * 53.0).sin() * 12.0)
+                })
+                .collect();
+            let (clip, screen) = transform_and_project(&positions, mvp, vp);
+            let expected: Vec<Vec4> = positions.iter().map(|p| mvp * p.extend(1.0)).collect();
+            assert_eq!(clip, expected);
+            assert_eq!(screen, project(&expected, vp));
+            assert!(screen.iter().any(|s| s.out != 0) && screen.iter().any(|s| s.out == 0));
+        }
     }
 }
