@@ -67,6 +67,18 @@ impl Plane2 {
         }
     }
 
+    /// The value at NDC (x, y) alone, exactly as [`Plane2::at`] gives it (`None` at the horizon).
+    #[inline(always)]
+    pub fn uv_at(&self, x: f64, y: f64) -> Option<glam::Vec2> {
+        let p = DVec3::new(x, y, 1.0);
+        let d = self.d.dot(p);
+        let r = 1.0 / d;
+        if !(r.is_finite() && d != 0.0) {
+            return None;
+        }
+        Some(glam::Vec2::new((self.nu.dot(p) * r) as f32, (self.nv.dot(p) * r) as f32))
+    }
+
     /// The value at NDC (x, y) and its derivatives per NDC unit along x and y, or `None` where
     /// the denominator vanishes (the horizon of the triangle's plane; callers fall back to the
     /// weights, which handle it).
@@ -464,6 +476,7 @@ mod tests {
                 let g = s.weights_with_derivatives(Mode::Perspective, x, y, [1e-4, 1e-4]);
                 let lerp = |w: [f32; 3]| uv[0] * w[0] + uv[1] * w[1] + uv[2] * w[2];
                 let (at, dx, dy) = plane.at(x, y).expect("finite");
+                assert_eq!(plane.uv_at(x, y), Some(at), "the value alone is the same value");
                 for (a, b) in [(at, lerp(g.w)), (dx, lerp(g.dx)), (dy, lerp(g.dy))] {
                     assert!((a - b).length() < 1e-4 * (1.0 + b.length()), "{a} vs {b}");
                 }
@@ -478,6 +491,9 @@ mod tests {
         assert!(plane.at(0.5, 0.0).is_none());
         assert!(plane.at(0.5, -0.0).is_none());
         assert!(plane.at(0.5, 1e-320).is_none(), "1/D overflows");
+        for y in [0.0, -0.0, 1e-320] {
+            assert!(plane.uv_at(0.5, y).is_none());
+        }
         let (uv, dx, dy) = plane.at(0.5, 0.25).expect("finite off the horizon");
         assert_eq!(
             (uv, dx, dy),

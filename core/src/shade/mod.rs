@@ -242,14 +242,27 @@ impl<'a> ShadeContext<'a> {
                 };
                 lookups.clear();
                 let mut all = true;
-                for i in span.clone() {
-                    match plane.at(ndc_x(i as u32), y) {
-                        Some((uv, du, dv)) => {
-                            lookups.push(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
+                if t.sampler.needs_mips() {
+                    for i in span.clone() {
+                        match plane.at(ndc_x(i as u32), y) {
+                            Some((uv, du, dv)) => {
+                                lookups.push(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
+                            }
+                            None => {
+                                all = false;
+                                break;
+                            }
                         }
-                        None => {
-                            all = false;
-                            break;
+                    }
+                } else {
+                    // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
+                    for i in span.clone() {
+                        match plane.uv_at(ndc_x(i as u32), y) {
+                            Some(uv) => lookups.push(Lookup { uv, ..Lookup::default() }),
+                            None => {
+                                all = false;
+                                break;
+                            }
                         }
                     }
                 }
