@@ -4,6 +4,9 @@
 # frames after 5 warm-up ones, setup untimed, as SCENES.md prescribes) and the ratio; for S1
 # scenes also both images' PSNR against the exact reference (whole / near / mid / far, dB).
 #   scripts/bench.sh [PREFIX...]
+# ROUNDS=N repeats the whole comparison N times, the two renderers taking turns, and ends with
+# each scene's median over the rounds and every round's ratio (this host's wall clock moves by
+# ±20 % between identical runs, for both renderers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 peers=${TESSEL_PEERS:-../shared/peers}
@@ -13,7 +16,9 @@ prefixes=("$@")
 cargo build --release -q -p tessel-server -p tessel-tests --bin tessel --bin s1_score
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+rounds=${ROUNDS:-1}
 printf '%-22s %10s %10s %8s  %s\n' scene llvmpipe_ms tessel_ms ratio "psnr llvmpipe | tessel (whole near mid far)"
+for round in $(seq "$rounds"); do
 for prefix in "${prefixes[@]}"; do
   bash "$peers/llvmpipe.sh" --only "$prefix" --save "$tmp/peer" 2>/dev/null > "$tmp/peer.txt"
   while read -r name median _; do
@@ -31,5 +36,21 @@ for prefix in "${prefixes[@]}"; do
         psnr="$theirs | $mine" ;;
     esac
     printf '%-22s %10.1f %10s %8s  %s\n' "$name" "$median" "$ours" "$ratio" "$psnr"
+    echo "$name $median $ours" >> "$tmp/rounds.txt"
   done < "$tmp/peer.txt"
 done
+done
+if [ "$rounds" -gt 1 ]; then
+  echo "median over $rounds rounds (per-round ratios):"
+  python3 - "$tmp/rounds.txt" <<'PY'
+import collections, statistics, sys
+runs = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    name, peer, ours = line.split()
+    runs[name].append((float(peer), float(ours)))
+for name, v in runs.items():
+    peer, ours = statistics.median(p for p, _ in v), statistics.median(o for _, o in v)
+    each = " ".join("%.2f" % (o / p) for p, o in v)
+    print("%-22s %10.1f %10.1f %8.2f  (%s)" % (name, peer, ours, ours / peer, each))
+PY
+fi
