@@ -7,7 +7,7 @@ use tessel_server::http::AppState;
 
 mod common;
 
-use common::{SMALL, multipart, post_json, send, state};
+use common::{SMALL, multipart, post_json, render_in_process, send, state, unbase64};
 
 fn problem(bytes: &[u8]) -> serde_json::Value {
     serde_json::from_slice(bytes).expect("a problem document")
@@ -63,17 +63,8 @@ async fn the_default_scene_renders_over_http_like_the_command_line() {
     assert!(doc["timings"]["passes_ms"]["composite"].is_number());
     assert_eq!(doc["warnings"], serde_json::json!([]));
     // The same pixels as rendering in-process (what `tessel render` does).
-    use base64::Engine as _;
-    let png = base64::engine::general_purpose::STANDARD
-        .decode(doc["final"]["png_base64"].as_str().unwrap())
-        .unwrap();
-    let frame = tessel_core::render_scene(
-        scene.as_bytes(),
-        &tessel_server::cli::default_assets(),
-        &Limits::default(),
-        &tessel_core::Cancel::new(),
-    )
-    .unwrap();
+    let png = unbase64(&doc["final"]["png_base64"]);
+    let frame = render_in_process(scene);
     let direct =
         tessel_core::output::encode::png(&frame.image, tessel_core::output::encode::Encoding8::Srgb).unwrap();
     let (a, b) = (

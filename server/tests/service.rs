@@ -270,13 +270,7 @@ async fn json_answers_carry_every_output_with_depth_as_16_bit_png() {
     assert!(t["stats"]["triangles_in"].as_u64().unwrap() > 1000);
 
     // Against the same frame rendered in-process.
-    let frame = tessel_core::render_scene(
-        scene.as_bytes(),
-        &tessel_server::cli::default_assets(),
-        &Limits::default(),
-        &tessel_core::Cancel::new(),
-    )
-    .unwrap();
+    let frame = render_in_process(scene);
     for layer in &frame.layers {
         let color = image::load_from_memory(&unbase64(&doc["layers"][&layer.name]["png_base64"])).unwrap();
         let want =

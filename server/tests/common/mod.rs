@@ -100,6 +100,15 @@ pub fn problem(status: StatusCode, headers: &HeaderMap, bytes: &[u8]) -> serde_j
 }
 
 /// Decodes base64.
+/// `scene` rendered in-process with the embedded default assets and default limits (what
+/// `tessel render` does), to compare a service answer against.
+#[allow(dead_code)]
+pub fn render_in_process(scene: &str) -> tessel_core::Frame {
+    let assets = tessel_server::cli::default_assets();
+    tessel_core::render_scene(scene.as_bytes(), &assets, &Limits::default(), &tessel_core::Cancel::new())
+        .expect("the scene renders")
+}
+
 pub fn unbase64(s: &serde_json::Value) -> Vec<u8> {
     use base64::Engine as _;
     base64::engine::general_purpose::STANDARD.decode(s.as_str().expect("a base64 string")).expect("base64")
