@@ -329,8 +329,8 @@ struct AreaLevel<'a> {
     masked: bool,
     /// Both sides at most one texel, so the box overlaps at most 2 × 2 texels.
     small: bool,
-    /// `e_x·e_y` with each side clamped as [`overlap`] does (a side of 0 counting as 1): the
-    /// fast paths' weights are the box's lengths over each texel, normalised by this once.
+    /// `e_x·e_y` (a side of 0 counting as 1, as in [`overlap`]): the fast path's weights are
+    /// the box's lengths over each texel, normalised by this once (used only when `small`).
     area: f32,
     /// This level's size over level 0's, per axis.
     scale: Vec2,
@@ -338,87 +338,29 @@ struct AreaLevel<'a> {
 
 impl<'a> AreaLevel<'a> {
     fn new(level: &'a Level, ext: Vec2, scale: Vec2, masked: bool) -> Self {
-        let side = |e: f32| {
-            let e = e.clamp(0.0, 2.0);
-            if e <= 1e-6 { 1.0 } else { e }
-        };
+        let side = |e: f32| if e <= 1e-6 { 1.0 } else { e };
         let small = ext.x <= 1.0 && ext.y <= 1.0;
         AreaLevel { level, ext, masked, small, area: side(ext.x) * side(ext.y), scale }
     }
 
     #[inline(always)]
     fn at(&self, uv: Vec2, mode: Wraps) -> Vec4 {
-        if self.masked {
-            let c = if self.small {
-                area_2x2_repeat_pow2(self.level, uv.x, uv.y, self.ext)
-            } else {
-                area_repeat_pow2(self.level, uv.x, uv.y, self.ext)
-            };
-            if let Some(c) = c {
-                return c / self.area;
-            }
+        // One probe of the stepped path, at the centre.
+        if self.masked
+            && self.small
+            && let Some(c) = probes_2x2_repeat_pow2(self, uv, Vec2::ZERO, 1, 1.0)
+        {
+            return c;
         }
         Vec4::from_array(area(self.level, uv.x, uv.y, self.ext, mode))
     }
 }
 
-/// [`overlap`] without the normalisation and without branches on the position: the first
-/// texel, and the lengths of the box over it and the next two (summing to the clamped `e` to an
-/// ulp of `e`, so [`AreaLevel::area`] normalises them; `[1, 0, 0]` for a point). For
-/// `|c| < 2²²`.
+/// [`overlap`] for a box at most one texel wide (`0 ≤ e ≤ 1`, `|c| < 2²²`), without the
+/// normalisation and without branches on the position: the first of the two texels it
+/// overlaps, and its lengths over them (`[1, 0]` for a point).
 #[inline(always)]
-fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 3]) {
-    let e = e.clamp(0.0, 2.0);
-    let ci = floor_small(c);
-    if e <= 1e-6 {
-        return (int_small(ci), [1.0, 0.0, 0.0]);
-    }
-    // As in `overlap`, in the frame of the texel under `c`; `d` is in [−1, 1).
-    let d = c - ci - 0.5 * e;
-    let back = if d < 0.0 { 1.0 } else { 0.0 };
-    let lo = d + back;
-    // The middle length as what is left of `e`, so the three sum to `e` to an ulp of `e` (not
-    // of `lo`, which is what `hi − lo` would be off by: percents of a box 0.01 texels wide).
-    let (first, last) = ((1.0 - lo).min(e), (lo + e - 2.0).max(0.0));
-    (int_small(ci - back), [first, e - first - last, last])
-}
-
-/// [`area`] under `repeat` on both axes of a level with power-of-two sides (and coordinates
-/// under 2²² in magnitude, else `None`), not yet normalised (see [`AreaLevel::area`]): the
-/// columns and rows wrapped by a mask, and all nine texels weighed without tests (a zero
-/// weight adds nothing). Equal to the general path to float rounding.
-#[inline(always)]
-fn area_repeat_pow2(level: &Level, u: f32, v: f32, ext: Vec2) -> Option<Vec4> {
-    if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
-        return None;
-    }
-    let (w, h) = (level.width, level.height);
-    let x = (u - floor_small(u)) * w as f32;
-    let y = (v - floor_small(v)) * h as f32;
-    let (x0, wx) = overlap_lengths(x, ext.x);
-    let (y0, wy) = overlap_lengths(y, ext.y);
-    let (mx, my) = (w as i32 - 1, h as i32 - 1);
-    let cols = [(x0 & mx) as usize, ((x0 + 1) & mx) as usize, ((x0 + 2) & mx) as usize];
-    let wu = w as usize;
-    let rows = [(y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu, ((y0 + 2) & my) as usize * wu];
-    let t = &level.texels;
-    // Columns are below `w`, rows below `h·w`: in bounds when the level is consistent.
-    if t.len() != wu * h as usize {
-        return None;
-    }
-    // SAFETY: `i = row + col < (h − 1)·w + w = t.len()`, checked just above.
-    let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
-    let mut acc = Vec4::ZERO;
-    for (&r, &wj) in rows.iter().zip(&wy) {
-        let row = wx[0] * at(r + cols[0]) + wx[1] * at(r + cols[1]) + wx[2] * at(r + cols[2]);
-        acc += wj * row;
-    }
-    Some(acc)
-}
-
-/// [`overlap_lengths`] for a box at most one texel wide (`e ≤ 1`): two texels.
-#[inline(always)]
-fn overlap_lengths2(c: f32, e: f32) -> (i32, [f32; 2]) {
+fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 2]) {
     let ci = floor_small(c);
     if e <= 1e-6 {
         return (int_small(ci), [1.0, 0.0]);
@@ -428,32 +370,6 @@ fn overlap_lengths2(c: f32, e: f32) -> (i32, [f32; 2]) {
     let first = (1.0 - (d + back)).min(e);
     // The second as what is left of `e`: the two sum to `e` to an ulp of `e`.
     (int_small(ci - back), [first, e - first])
-}
-
-/// [`area_repeat_pow2`] for a box of at most one texel a side: 2 × 2 texels.
-#[inline(always)]
-fn area_2x2_repeat_pow2(level: &Level, u: f32, v: f32, ext: Vec2) -> Option<Vec4> {
-    if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
-        return None;
-    }
-    let (w, h) = (level.width, level.height);
-    let x = (u - floor_small(u)) * w as f32;
-    let y = (v - floor_small(v)) * h as f32;
-    let (x0, wx) = overlap_lengths2(x, ext.x);
-    let (y0, wy) = overlap_lengths2(y, ext.y);
-    let (mx, my) = (w as i32 - 1, h as i32 - 1);
-    let (c0, c1) = ((x0 & mx) as usize, ((x0 + 1) & mx) as usize);
-    let wu = w as usize;
-    let (r0, r1) = ((y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu);
-    let t = &level.texels;
-    if t.len() != wu * h as usize {
-        return None;
-    }
-    // SAFETY: `row + col < (h − 1)·w + w = t.len()`, checked just above.
-    let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
-    let top = wx[0] * at(r0 + c0) + wx[1] * at(r0 + c1);
-    let bottom = wx[0] * at(r1 + c0) + wx[1] * at(r1 + c1);
-    Some(wy[0] * top + wy[1] * bottom)
 }
 
 /// The `n` probes of [`Texture::anisotropic`] along `axis0` (level-0 texels, one pixel across;
@@ -483,8 +399,8 @@ fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis0: Vec2, n: u32, s
     for k in 0..n {
         let o = (k as f32 + 0.5) * step - 0.5;
         let (x, y) = (xc + o * sx, yc + o * sy);
-        let (x0, wx) = overlap_lengths2(x, plan.ext.x);
-        let (y0, wy) = overlap_lengths2(y, plan.ext.y);
+        let (x0, wx) = overlap_lengths(x, plan.ext.x);
+        let (y0, wy) = overlap_lengths(y, plan.ext.y);
         let (c0, c1) = ((x0 & mx) as usize, ((x0 + 1) & mx) as usize);
         let (r0, r1) = ((y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu);
         let top = wx[0] * at(r0 + c0) + wx[1] * at(r0 + c1);
