@@ -32,15 +32,9 @@ pub fn box_filter(samples: &[[f32; 4]], depth: &[f32], sw: u32, sh: u32, s: u32,
     if s == 1 {
         for row in 0..ph {
             let d = row * dst.stride + dst.x0;
-            let src = &samples[row * pw..(row + 1) * pw];
-            for (o, &c) in dst.color[d..d + pw].iter_mut().zip(src) {
-                *o = over(c);
-            }
-            if let Some(dd) = dst.depth.as_deref_mut() {
-                dd[d..d + pw].copy_from_slice(&depth[row * pw..(row + 1) * pw]);
-            }
+            dst.color[d..d + pw].copy_from_slice(&samples[row * pw..(row + 1) * pw]);
         }
-        return;
+        return in_place(depth, sw, sh, dst);
     }
     let inv = 1.0 / (s * s) as f32;
     for py in 0..ph {

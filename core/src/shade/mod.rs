@@ -241,31 +241,17 @@ impl<'a> ShadeContext<'a> {
                     continue;
                 };
                 lookups.clear();
-                let mut all = true;
-                if t.sampler.needs_mips() {
-                    for i in span.clone() {
-                        match plane.at(ndc_x(i as u32), y) {
-                            Some((uv, du, dv)) => {
-                                lookups.push(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
-                            }
-                            None => {
-                                all = false;
-                                break;
-                            }
-                        }
-                    }
+                // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
+                let all = if t.sampler.needs_mips() {
+                    gather(lookups, span.clone(), |i| {
+                        let (uv, du, dv) = plane.at(ndc_x(i as u32), y)?;
+                        Some(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
+                    })
                 } else {
-                    // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
-                    for i in span.clone() {
-                        match plane.uv_at(ndc_x(i as u32), y) {
-                            Some(uv) => lookups.push(Lookup { uv, ..Lookup::default() }),
-                            None => {
-                                all = false;
-                                break;
-                            }
-                        }
-                    }
-                }
+                    gather(lookups, span.clone(), |i| {
+                        Some(Lookup { uv: plane.uv_at(ndc_x(i as u32), y)?, ..Lookup::default() })
+                    })
+                };
                 if !all {
                     // The plane's horizon runs through this run: the general path handles it.
                     for i in span {
@@ -370,6 +356,21 @@ impl<'a> ShadeContext<'a> {
         };
         [rgb.x * a, rgb.y * a, rgb.z * a, a]
     }
+}
+
+/// Appends the lookup `at(i)` of every sample `i` of `span`; false (and stops) at the first
+/// sample that has none.
+#[inline(always)]
+fn gather(
+    lookups: &mut Vec<Lookup>,
+    span: std::ops::Range<usize>,
+    at: impl Fn(usize) -> Option<Lookup>,
+) -> bool {
+    for i in span {
+        let Some(lookup) = at(i) else { return false };
+        lookups.push(lookup);
+    }
+    true
 }
 
 #[inline]
