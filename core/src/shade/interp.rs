@@ -15,7 +15,9 @@
 //!
 //! **Flat** weights put everything on the last (provoking) vertex.
 
-use glam::{DVec3, Vec4};
+use glam::{DVec3, Vec2, Vec4};
+
+use crate::texture::Lookup;
 
 /// How varyings are interpolated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -96,6 +98,66 @@ impl Plane2 {
         let dy =
             glam::Vec2::new(((self.nu.y - u * self.d.y) * r) as f32, ((self.nv.y - v * self.d.y) * r) as f32);
         Some((glam::Vec2::new(u as f32, v as f32), dx, dy))
+    }
+}
+
+/// A [`Plane2`] along one row of samples: its three numerators at the current sample, stepped
+/// by one sample spacing at a time (additions instead of dot products), and the constants of the
+/// derivatives pre-multiplied by the spacing. Values differ from [`Plane2::at`]'s by the
+/// rounding of the steps (a few ulps of `f64`).
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneRow {
+    /// `(nu·p, nv·p, d·p)` at the current sample.
+    at: DVec3,
+    /// What one step adds to `at`.
+    step: DVec3,
+    /// `(nu.x, nv.x, d.x)` times the x spacing.
+    x: DVec3,
+    /// `(nu.y, nv.y, d.y)` times the y spacing.
+    y: DVec3,
+}
+
+impl PlaneRow {
+    /// The row of samples at NDC `x0, x0 + sx, …` and height `y`, with sample spacing
+    /// `[sx, sy]` (the footprint's derivatives are per sample).
+    pub fn new(plane: &Plane2, x0: f64, y: f64, [sx, sy]: [f64; 2]) -> Self {
+        let p = DVec3::new(x0, y, 1.0);
+        let dx = DVec3::new(plane.nu.x, plane.nv.x, plane.d.x);
+        let dy = DVec3::new(plane.nu.y, plane.nv.y, plane.d.y);
+        PlaneRow {
+            at: DVec3::new(plane.nu.dot(p), plane.nv.dot(p), plane.d.dot(p)),
+            step: dx * sx,
+            x: dx * sx,
+            y: dy * sy,
+        }
+    }
+
+    /// The lookups of the next `n` samples (coordinates, and their derivatives per sample when
+    /// `derivatives`), appended to `out`; false (and stops) at a sample on the plane's horizon.
+    #[inline(always)]
+    pub fn lookups(&mut self, n: usize, derivatives: bool, out: &mut Vec<Lookup>) -> bool {
+        out.reserve(n);
+        for _ in 0..n {
+            let a = self.at;
+            self.at += self.step;
+            let r = 1.0 / a.z;
+            if !(r.is_finite() && a.z != 0.0) {
+                return false;
+            }
+            let (u, v) = (a.x * r, a.y * r);
+            let uv = Vec2::new(u as f32, v as f32);
+            out.push(if derivatives {
+                let (x, y) = (self.x, self.y);
+                Lookup {
+                    uv,
+                    dx: Vec2::new(((x.x - u * x.z) * r) as f32, ((x.y - v * x.z) * r) as f32),
+                    dy: Vec2::new(((y.x - u * y.z) * r) as f32, ((y.y - v * y.z) * r) as f32),
+                }
+            } else {
+                Lookup { uv, ..Lookup::default() }
+            });
+        }
+        true
     }
 }
 
@@ -482,6 +544,31 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_plane_row_steps_to_the_plane_values() {
+        let s = TriSetup::new(tri());
+        let plane = Plane2::new(&s, [Vec2::new(0.0, 0.0), Vec2::new(3.0, -1.0), Vec2::new(0.5, 2.0)]);
+        let (x0, y, step) = (0.1, 0.2, [1e-3, 2e-3]);
+        for derivatives in [true, false] {
+            let mut out = Vec::new();
+            assert!(PlaneRow::new(&plane, x0, y, step).lookups(200, derivatives, &mut out));
+            assert_eq!(out.len(), 200);
+            for (k, l) in out.iter().enumerate() {
+                let (uv, du, dv) = plane.at(x0 + k as f64 * step[0], y).expect("finite");
+                let close = |a: Vec2, b: Vec2| (a - b).length() <= 1e-6 * (1.0 + b.length());
+                assert!(close(l.uv, uv), "{k}: {} vs {uv}", l.uv);
+                if derivatives {
+                    assert!(close(l.dx, du * step[0] as f32) && close(l.dy, dv * step[1] as f32), "{k}");
+                } else {
+                    assert_eq!((l.dx, l.dy), (Vec2::ZERO, Vec2::ZERO));
+                }
+            }
+        }
+        // A row that reaches the horizon (denominator y) stops there.
+        let horizon = Plane2 { nu: DVec3::new(1.0, 0.0, 0.0), nv: DVec3::ZERO, d: DVec3::new(0.0, 1.0, 0.0) };
+        assert!(!PlaneRow::new(&horizon, 0.0, 0.0, step).lookups(3, true, &mut Vec::new()));
     }
 
     #[test]

@@ -16,7 +16,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
 use crate::texture::{Lookup, Sampler, Texture};
-use interp::{Mode, Plane2, TriSetup};
+use interp::{Mode, Plane2, PlaneRow, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
 /// A material, resolved for shading.
@@ -242,17 +242,8 @@ impl<'a> ShadeContext<'a> {
                 };
                 lookups.clear();
                 // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
-                let all = if t.sampler.needs_mips() {
-                    gather(lookups, span.clone(), |i| {
-                        let (uv, du, dv) = plane.at(ndc_x(i as u32), y)?;
-                        Some(Lookup { uv, dx: du * sx as f32, dy: dv * sy as f32 })
-                    })
-                } else {
-                    gather(lookups, span.clone(), |i| {
-                        Some(Lookup { uv: plane.uv_at(ndc_x(i as u32), y)?, ..Lookup::default() })
-                    })
-                };
-                if !all {
+                let mut row = PlaneRow::new(plane, ndc_x(span.start as u32), y, [sx, sy]);
+                if !row.lookups(len, t.sampler.needs_mips(), lookups) {
                     // The plane's horizon runs through this run: the general path handles it.
                     for i in span {
                         let x = ndc_x(i as u32);
@@ -262,9 +253,18 @@ impl<'a> ShadeContext<'a> {
                 }
                 map.sample_many(&t.sampler, lookups, texels);
                 let color = surface.material.color.extend(surface.material.alpha);
-                for (i, texel) in span.zip(texels.iter()) {
+                let dst = &mut out[orow + span.start..orow + span.end];
+                if surface.material.unlit && surface.mesh.colors.is_empty() {
+                    // Nothing but the texel times the material: no weights, no light.
+                    let alpha = surface.material.alpha_mode;
+                    for (o, texel) in dst.iter_mut().zip(texels.iter()) {
+                        *o = premultiply(color * Vec4::from_array(*texel), alpha);
+                    }
+                    continue;
+                }
+                for ((o, i), texel) in dst.iter_mut().zip(span).zip(texels.iter()) {
                     let base = color * Vec4::from_array(*texel);
-                    out[orow + i] = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
+                    *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
                 }
             }
         }
@@ -341,36 +341,28 @@ impl<'a> ShadeContext<'a> {
                 SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
             blinn_phong(self.lights, self.ambient, &params, p, n, v)
         };
-        let a = match m.alpha_mode {
-            AlphaMode::Opaque => 1.0,
-            AlphaMode::Mask(cutoff) => {
-                if base.w >= cutoff {
-                    1.0
-                } else {
-                    0.0
-                }
-            }
-            // Weights sum to 1 only to rounding: an opaque surface must stay exactly opaque.
-            AlphaMode::Blend if base.w > 1.0 - 1e-6 => 1.0,
-            AlphaMode::Blend => base.w.max(0.0),
-        };
-        [rgb.x * a, rgb.y * a, rgb.z * a, a]
+        premultiply(rgb.extend(base.w), m.alpha_mode)
     }
 }
 
-/// Appends the lookup `at(i)` of every sample `i` of `span`; false (and stops) at the first
-/// sample that has none.
+/// A shaded colour (linear RGB, and alpha as material × texture × vertex colour) as
+/// premultiplied RGBA under `mode`.
 #[inline(always)]
-fn gather(
-    lookups: &mut Vec<Lookup>,
-    span: std::ops::Range<usize>,
-    at: impl Fn(usize) -> Option<Lookup>,
-) -> bool {
-    for i in span {
-        let Some(lookup) = at(i) else { return false };
-        lookups.push(lookup);
-    }
-    true
+fn premultiply(c: Vec4, mode: AlphaMode) -> [f32; 4] {
+    let a = match mode {
+        AlphaMode::Opaque => 1.0,
+        AlphaMode::Mask(cutoff) => {
+            if c.w >= cutoff {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        // Weights sum to 1 only to rounding: an opaque surface must stay exactly opaque.
+        AlphaMode::Blend if c.w > 1.0 - 1e-6 => 1.0,
+        AlphaMode::Blend => c.w.max(0.0),
+    };
+    [c.x * a, c.y * a, c.z * a, a]
 }
 
 #[inline]

@@ -235,28 +235,181 @@ fn int_small(k: f32) -> i32 {
 }
 
 /// [`bilinear`] for the common case of `repeat` on both axes of a level whose sides are powers
-/// of two (and coordinates under 2²² in magnitude, else the general path): the coordinate
-/// reduced into `[0, 1]`, so the four texels are `x₀ ∈ [−1, w − 1]` and `x₀ + 1`, wrapped by a
-/// mask, with no range tests, no division and no saturating conversion.
+/// of two (and coordinates under 2²² in magnitude, else the general path): see
+/// [`MaskedLevel::bilinear`].
 #[inline(always)]
 fn bilinear_repeat_pow2(level: &Level, u: f32, v: f32) -> Option<[f32; 4]> {
     if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
         return None;
     }
-    let (w, h) = (level.width, level.height);
-    let x = (u - floor_small(u)) * w as f32 - 0.5;
-    let y = (v - floor_small(v)) * h as f32 - 0.5;
-    let (fx, fy) = (floor_small(x), floor_small(y));
-    let (ax, ay) = (x - fx, y - fy);
-    let (ix, iy) = (int_small(fx), int_small(fy));
-    let (mx, my) = (w as i32 - 1, h as i32 - 1);
-    let (c0, c1) = ((ix & mx) as usize, ((ix + 1) & mx) as usize);
-    let (r0, r1) = ((iy & my) as usize * w as usize, ((iy + 1) & my) as usize * w as usize);
-    let t = &level.texels;
-    let at = |i: usize| t.get(i).copied().unwrap_or([0.0; 4]);
-    let top = lerp4(at(r0 + c0), at(r0 + c1), ax);
-    let bottom = lerp4(at(r1 + c0), at(r1 + c1), ax);
-    Some(lerp4(top, bottom, ay))
+    Some(MaskedLevel::new(level)?.bilinear(u, v).to_array())
+}
+
+/// A level addressed by masks: power-of-two sides read with `repeat` on both axes, holding
+/// exactly `w·h` texels (checked once, when made), so a lookup needs no wrap, range or bounds
+/// test of its own.
+#[derive(Clone, Copy)]
+struct MaskedLevel<'a> {
+    texels: &'a [[f32; 4]],
+    w: u32,
+    h: u32,
+    /// `w` and `h` as floats.
+    size: Vec2,
+    /// `w − 1` and `h − 1`.
+    mask: [i32; 2],
+    /// `log2 w`: a row's first texel is `row << shift`.
+    shift: u32,
+}
+
+impl<'a> MaskedLevel<'a> {
+    /// `None` unless both sides are powers of two and the level is consistent.
+    #[inline(always)]
+    fn new(level: &'a Level) -> Option<Self> {
+        let (w, h) = (level.width, level.height);
+        (w.is_power_of_two() && h.is_power_of_two() && level.texels.len() == w as usize * h as usize).then(
+            || MaskedLevel {
+                texels: &level.texels,
+                w,
+                h,
+                size: Vec2::new(w as f32, h as f32),
+                mask: [w as i32 - 1, h as i32 - 1],
+                shift: w.trailing_zeros(),
+            },
+        )
+    }
+
+    /// GL LINEAR at `(u, v)`, `|u|, |v| < 2²²` (the caller checks): the coordinate reduced into
+    /// `[0, 1]`, so the four texels are `x₀ ∈ [−1, w − 1]` and `x₀ + 1`, wrapped by a mask, with no
+    /// range tests, no division and no saturating conversion.
+    #[inline(always)]
+    fn bilinear(&self, u: f32, v: f32) -> Vec4 {
+        let x = (u - floor_small(u)) * self.size.x - 0.5;
+        let y = (v - floor_small(v)) * self.size.y - 0.5;
+        let (fx, fy) = (floor_small(x), floor_small(y));
+        let (ax, ay) = (x - fx, y - fy);
+        let (ix, iy) = (int_small(fx), int_small(fy));
+        let [mx, my] = self.mask;
+        let (c0, c1) = ((ix & mx) as u32, ((ix + 1) & mx) as u32);
+        let (r0, r1) = (((iy & my) as u32) << self.shift, (((iy + 1) & my) as u32) << self.shift);
+        let t = self.texels;
+        // SAFETY: every index is `row + col` with `col ≤ w − 1` and `row ≤ (h − 1)·w` (masks),
+        // so below `w·h`, which `new` checked is `t.len()`.
+        let at = |i: u32| Vec4::from_array(unsafe { *t.get_unchecked(i as usize) });
+        let (a, b) = (at(r0 + c0), at(r0 + c1));
+        let top = a + (b - a) * ax;
+        let (c, d) = (at(r1 + c0), at(r1 + c1));
+        let bottom = c + (d - c) * ax;
+        top + (bottom - top) * ay
+    }
+}
+
+/// [`MaskedLevel::bilinear`] at `(u, v)` in two levels at once (the two of a trilinear lookup;
+/// the same level twice for one): the same arithmetic, so the same values.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn bilinear_pair(a: &MaskedLevel<'_>, b: &MaskedLevel<'_>, u: f32, v: f32) -> (Vec4, Vec4) {
+    (a.bilinear(u, v), b.bilinear(u, v))
+}
+
+/// [`MaskedLevel::bilinear`] at `(u, v)` in two levels at once (the two of a trilinear lookup;
+/// the same level twice for one), with SSE2 (part of x86-64): both levels' `x` and `y` in one
+/// register through the floors, fractions, masks and row offsets, then the eight fetches and
+/// the three lerps per level as [`MaskedLevel::bilinear`] does them, so the same values.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn bilinear_pair(a: &MaskedLevel<'_>, b: &MaskedLevel<'_>, u: f32, v: f32) -> (Vec4, Vec4) {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is part of the x86-64 baseline, so every target of this `cfg` has it; the
+    // texel reads are in bounds as said where they are made.
+    unsafe {
+        // ⌊x⌋ per lane for |x| < 2²², as `floor_small`.
+        let floor = |x: __m128| {
+            let m = _mm_set1_ps(MAGIC);
+            let r = _mm_sub_ps(_mm_add_ps(x, m), m);
+            _mm_sub_ps(r, _mm_and_ps(_mm_cmpgt_ps(r, x), _mm_set1_ps(1.0)))
+        };
+        let uv = _mm_setr_ps(u, v, u, v);
+        let size = _mm_setr_ps(a.size.x, a.size.y, b.size.x, b.size.y);
+        let xy = _mm_sub_ps(_mm_mul_ps(_mm_sub_ps(uv, floor(uv)), size), _mm_set1_ps(0.5));
+        let fl = floor(xy);
+        let frac = std::mem::transmute::<__m128, [f32; 4]>(_mm_sub_ps(xy, fl));
+        // Whole values in [−1, 2²²): the conversion is exact.
+        let i = _mm_cvttps_epi32(fl);
+        let mask = _mm_setr_epi32(a.mask[0], a.mask[1], b.mask[0], b.mask[1]);
+        let lo = _mm_and_si128(i, mask);
+        let hi = _mm_and_si128(_mm_add_epi32(i, _mm_set1_epi32(1)), mask);
+        // Per level [x₀, x₁, y₀, y₁]; then [y₀·w + x₀, y₀·w + x₁, y₁·w + x₀, y₁·w + x₁].
+        let index = |p: __m128i, shift: u32| {
+            let cols = _mm_shuffle_epi32::<0b01_00_01_00>(p);
+            let rows = _mm_shuffle_epi32::<0b11_11_10_10>(p);
+            let rows = _mm_sll_epi32(rows, _mm_cvtsi32_si128(shift as i32));
+            std::mem::transmute::<__m128i, [u32; 4]>(_mm_add_epi32(rows, cols))
+        };
+        let ia = index(_mm_unpacklo_epi32(lo, hi), a.shift);
+        let ib = index(_mm_unpackhi_epi32(lo, hi), b.shift);
+        let blend = |t: &[[f32; 4]], i: [u32; 4], ax: f32, ay: f32| {
+            // Every index is `row·w + col` with `col ≤ w − 1` and `row ≤ h − 1` (masks), so below
+            // `w·h`, which `MaskedLevel::new` checked is `t.len()`.
+            let at = |k: usize| Vec4::from_array(*t.get_unchecked(i[k] as usize));
+            let (p, q) = (at(0), at(1));
+            let top = p + (q - p) * ax;
+            let (r, s) = (at(2), at(3));
+            let bottom = r + (s - r) * ax;
+            top + (bottom - top) * ay
+        };
+        (blend(a.texels, ia, frac[0], frac[1]), blend(b.texels, ib, frac[2], frac[3]))
+    }
+}
+
+/// Every level of a texture as [`MaskedLevel`]s, resolved once for a batch of lookups: level 0
+/// at first, the rest (building an on-demand chain) when a lookup first needs them.
+struct MaskedChain<'a> {
+    /// Levels `0..count`, each with its size over level 0's per axis (the rest unused).
+    levels: [(MaskedLevel<'a>, Vec2); MaskedChain::MAX_LEVELS],
+    /// Levels resolved so far.
+    count: usize,
+    /// Level 0's size.
+    size: Vec2,
+    /// The last level lookups may use ([`Texture::level_count`] − 1).
+    last: usize,
+}
+
+impl<'a> MaskedChain<'a> {
+    /// Most levels a chain holds: a side of 2¹⁵ (a texture with more levels takes the general
+    /// path; decoded maps are at most [`crate::Limits::max_map_side`] = 8192).
+    const MAX_LEVELS: usize = 16;
+
+    /// Level 0 resolved, `None` if it cannot be addressed by masks.
+    #[inline]
+    fn new(t: &'a Texture) -> Option<Self> {
+        let base = MaskedLevel::new(t.levels.first()?)?;
+        let last = t.level_count().saturating_sub(1);
+        if last >= Self::MAX_LEVELS {
+            return None;
+        }
+        let levels = [(base, Vec2::ONE); Self::MAX_LEVELS];
+        Some(MaskedChain { levels, count: 1, size: base.size, last })
+    }
+
+    /// Resolves the levels up to `k` (at most `last`); false if one is missing or cannot be
+    /// addressed by masks.
+    #[cold]
+    fn resolve(&mut self, t: &'a Texture, k: usize) -> bool {
+        while self.count <= k.min(self.last) {
+            let Some(l) = t.level(self.count).and_then(MaskedLevel::new) else { return false };
+            self.levels[self.count] = (l, l.size / self.size);
+            self.count += 1;
+        }
+        k < self.count
+    }
+
+    /// [`Texture::lambda`], with the constants resolved.
+    #[inline(always)]
+    fn lambda(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
+        let (x, y) = ((duv_dx * self.size).length_squared(), (duv_dy * self.size).length_squared());
+        let lambda = texture_unit_log2(x.max(y).max(0.0).sqrt());
+        if lambda > 0.0 { lambda.min(self.last as f32) } else { 0.0 }
+    }
 }
 
 /// The texels a box of width `e` (texels, clamped to at most 2) centred at `c` overlaps, as the
@@ -319,40 +472,53 @@ pub fn area(level: &Level, u: f32, v: f32, ext: Vec2, mode: impl Into<Wraps>) ->
     acc.to_array()
 }
 
+/// The box of one footprint's area probes in the level they read: its sides in the level's
+/// texels, the level's size over level 0's, and the normalisation of the fast path's weights.
+#[derive(Clone, Copy)]
+struct ProbeBox {
+    ext: Vec2,
+    /// This level's size over level 0's, per axis.
+    scale: Vec2,
+    /// `e_x·e_y` (a side of 0 counting as 1, as in [`overlap`]): the fast path's weights are
+    /// the box's lengths over each texel, normalised by this once.
+    area: f32,
+}
+
+impl ProbeBox {
+    #[inline(always)]
+    fn new(ext: Vec2, scale: Vec2) -> Self {
+        let side = |e: f32| if e <= 1e-6 { 1.0 } else { e };
+        ProbeBox { ext, scale, area: side(ext.x) * side(ext.y) }
+    }
+
+    /// Both sides at most one texel, so the box overlaps at most 2 × 2 texels.
+    #[inline(always)]
+    fn small(&self) -> bool {
+        self.ext.x <= 1.0 && self.ext.y <= 1.0
+    }
+}
+
 /// The level one footprint's area probes read ([`Texture::area_mip`]), chosen once per
-/// lookup: the box in its texels, and whether it is addressed by masks (`repeat` on both axes
-/// of power-of-two sides) and fits in 2 × 2 texels.
+/// lookup, with their box; `masked` when the level is addressed by masks.
 #[derive(Clone, Copy)]
 struct AreaLevel<'a> {
     level: &'a Level,
-    ext: Vec2,
-    masked: bool,
-    /// Both sides at most one texel, so the box overlaps at most 2 × 2 texels.
-    small: bool,
-    /// `e_x·e_y` (a side of 0 counting as 1, as in [`overlap`]): the fast path's weights are
-    /// the box's lengths over each texel, normalised by this once (used only when `small`).
-    area: f32,
-    /// This level's size over level 0's, per axis.
-    scale: Vec2,
+    masked: Option<MaskedLevel<'a>>,
+    probe: ProbeBox,
 }
 
-impl<'a> AreaLevel<'a> {
-    fn new(level: &'a Level, ext: Vec2, scale: Vec2, masked: bool) -> Self {
-        let side = |e: f32| if e <= 1e-6 { 1.0 } else { e };
-        let small = ext.x <= 1.0 && ext.y <= 1.0;
-        AreaLevel { level, ext, masked, small, area: side(ext.x) * side(ext.y), scale }
-    }
-
+impl AreaLevel<'_> {
     #[inline(always)]
     fn at(&self, uv: Vec2, mode: Wraps) -> Vec4 {
         // One probe of the stepped path, at the centre.
-        if self.masked
-            && self.small
-            && let Some(c) = probes_2x2_repeat_pow2(self, uv, Vec2::ZERO, 1, 1.0)
+        if let Some(level) = self.masked
+            && self.probe.small()
+            && uv.x.abs() < 4_194_304.0
+            && uv.y.abs() < 4_194_304.0
         {
-            return c;
+            return probes_2x2_masked(level, &self.probe, uv, Vec2::ZERO, 1, 1.0);
         }
-        Vec4::from_array(area(self.level, uv.x, uv.y, self.ext, mode))
+        Vec4::from_array(area(self.level, uv.x, uv.y, self.probe.ext, mode))
     }
 }
 
@@ -373,41 +539,106 @@ fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 2]) {
 }
 
 /// The `n` probes of [`Texture::anisotropic`] along `axis0` (level-0 texels, one pixel across;
-/// `step` is `1/n`) around
-/// `uv`, averaged, for a level addressed by masks whose boxes fit in 2 × 2 texels: the centre
-/// is reduced and scaled to texels once and the probes stepped from it (the masks wrap them),
-/// so a probe costs its four texels and their weights. `None` (the general path) for
-/// coordinates of 2²² or more, or an inconsistent level.
+/// `step` is `1/n`) around `uv`, averaged, for a level addressed by masks whose boxes `b` fit in
+/// 2 × 2 texels: the centre is reduced and scaled to texels once and the probes stepped from it
+/// (the masks wrap them), so a probe costs its four texels and their weights. The caller checks
+/// `|uv| < 2²²` per axis.
 #[inline(always)]
-fn probes_2x2_repeat_pow2(plan: &AreaLevel<'_>, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Option<Vec4> {
-    let level = plan.level;
-    let (w, h) = (level.width, level.height);
+fn probes_2x2_masked(level: MaskedLevel<'_>, b: &ProbeBox, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Vec4 {
+    let (w, h) = (level.w, level.h);
     let wu = w as usize;
-    let t = &level.texels;
-    if !(uv.x.abs() < 4_194_304.0 && uv.y.abs() < 4_194_304.0) || t.len() != wu * h as usize {
-        return None;
-    }
+    let t = level.texels;
     let (wf, hf) = (w as f32, h as f32);
     let (xc, yc) = ((uv.x - floor_small(uv.x)) * wf, (uv.y - floor_small(uv.y)) * hf);
     // The axis in this level's texels: at most `n` of them, as each probe's box fits in one.
-    let (sx, sy) = (axis0.x * plan.scale.x, axis0.y * plan.scale.y);
+    let (sx, sy) = (axis0.x * b.scale.x, axis0.y * b.scale.y);
     let (mx, my) = (w as i32 - 1, h as i32 - 1);
     // SAFETY: every index is `row + col` with `col ≤ w − 1`, `row ≤ (h − 1)·w`, so below
-    // `w·h = t.len()`, checked above.
+    // `w·h`, which `MaskedLevel::new` checked is `t.len()`.
     let at = |i: usize| Vec4::from_array(unsafe { *t.get_unchecked(i) });
     let mut acc = Vec4::ZERO;
     for k in 0..n {
         let o = (k as f32 + 0.5) * step - 0.5;
         let (x, y) = (xc + o * sx, yc + o * sy);
-        let (x0, wx) = overlap_lengths(x, plan.ext.x);
-        let (y0, wy) = overlap_lengths(y, plan.ext.y);
+        let (x0, wx) = overlap_lengths(x, b.ext.x);
+        let (y0, wy) = overlap_lengths(y, b.ext.y);
         let (c0, c1) = ((x0 & mx) as usize, ((x0 + 1) & mx) as usize);
         let (r0, r1) = ((y0 & my) as usize * wu, ((y0 + 1) & my) as usize * wu);
         let top = wx[0] * at(r0 + c0) + wx[1] * at(r0 + c1);
         let bottom = wx[0] * at(r1 + c0) + wx[1] * at(r1 + c1);
         acc += wy[0] * top + wy[1] * bottom;
     }
-    Some(acc * (step / plan.area))
+    acc * (step / b.area)
+}
+
+/// An anisotropic footprint ([`footprint`]): how many probes, along which axis, with which
+/// box each, all in level-0 texels.
+#[derive(Clone, Copy)]
+struct Footprint {
+    /// Probes along the major axis.
+    n: u32,
+    /// The whole major axis (`σ_max` times its direction), one pixel across.
+    axis: Vec2,
+    /// Each probe's box: `√((e_x·l)² + (e_y·σ_min)²)` by `√((e_y·l)² + (e_x·σ_min)²)`.
+    ext: Vec2,
+}
+
+/// What a pixel's derivatives make of its footprint.
+enum Shape {
+    /// The ellipse, as probes.
+    Ellipse(Footprint),
+    /// A derivative is not finite: the caller falls back to trilinear.
+    NonFinite,
+    /// No extent at all (zero or NaN): the nearest texel.
+    Empty,
+}
+
+/// The footprint of [`Texture::anisotropic`] (see the module documentation) from the pixel's
+/// derivatives `duv_dx`, `duv_dy` scaled to level-0 texels by `size`, with at most `max_probes`
+/// probes (`1..=16`).
+#[inline(always)]
+fn footprint(duv_dx: Vec2, duv_dy: Vec2, size: Vec2, max_probes: u32) -> Shape {
+    let (w, h) = (size.x, size.y);
+    // J = [[a, b], [c, d]]: rows s and t (texels), columns x and y (pixels).
+    let (a, b, c, d) = (duv_dx.x * w, duv_dy.x * w, duv_dx.y * h, duv_dy.y * h);
+    // J·Jᵀ, whose eigenvalues are σ².
+    let (m00, m01, m11) = (a * a + b * b, a * c + b * d, c * c + d * d);
+    if !(m00.is_finite() && m01.is_finite() && m11.is_finite()) {
+        return Shape::NonFinite;
+    }
+    let half_trace = 0.5 * (m00 + m11);
+    let disc = (0.25 * (m00 - m11) * (m00 - m11) + m01 * m01).sqrt();
+    let big = half_trace + disc;
+    let s_max = big.sqrt();
+    if s_max.is_nan() || s_max <= 0.0 {
+        return Shape::Empty;
+    }
+    // σ_min = |det J| / σ_max, which does not cancel as `half_trace − disc` would.
+    let s_min = (a * d - b * c).abs() / s_max;
+    let ratio = s_max / s_min;
+    // One probe per two units of ratio (each probe's box may be 2:1). A ratio at most 0.001
+    // above an even integer takes that many halves, so rounding never adds a probe.
+    let n = if ratio.is_finite() {
+        // ⌈·⌉ of a value in [1, 16] by truncation (no library call on baseline x86-64).
+        let r = (ratio * 0.5 - 1e-3).clamp(1.0, max_probes as f32);
+        let t = r as u32;
+        if (t as f32) < r { t + 1 } else { t }
+    } else {
+        max_probes
+    };
+    // The major axis: an eigenvector of J·Jᵀ for σ_max², from whichever row of
+    // (J·Jᵀ − σ²I) is better conditioned.
+    let (e1, e2) = (Vec2::new(m01, big - m00), Vec2::new(big - m11, m01));
+    let e = if e1.length_squared() >= e2.length_squared() { e1 } else { e2 };
+    let e = e.try_normalize().unwrap_or(if m00 >= m11 { Vec2::X } else { Vec2::Y });
+    // Each probe covers a 1/n-th of the major axis and all of the minor one: the box around
+    // that rectangle, in level-0 texels.
+    let along = s_max / n as f32;
+    let ext = Vec2::new(
+        ((e.x * along) * (e.x * along) + (e.y * s_min) * (e.y * s_min)).sqrt(),
+        ((e.y * along) * (e.y * along) + (e.x * s_min) * (e.x * s_min)).sqrt(),
+    );
+    Shape::Ellipse(Footprint { n, axis: e * s_max, ext })
 }
 
 /// One lookup of [`Texture::sample_many`]: where, and the footprint of the sample (the
@@ -446,8 +677,8 @@ impl Texture {
         let scale =
             Vec2::new(level.width as f32 / base.width as f32, level.height as f32 / base.height as f32);
         let repeat = mode.u == Wrap::Repeat && mode.v == Wrap::Repeat;
-        let masked = fast && repeat && level.width.is_power_of_two() && level.height.is_power_of_two();
-        Some(AreaLevel::new(level, ext0 * scale, scale, masked))
+        let masked = if fast && repeat { MaskedLevel::new(level) } else { None };
+        Some(AreaLevel { level, masked, probe: ProbeBox::new(ext0 * scale, scale) })
     }
 
     /// GL's scale factor `ρ`: the longer of the two pixel derivatives, in level-0 texels. NaN
@@ -524,59 +755,25 @@ impl Texture {
         let Some(base) = self.levels.first() else { return [0.0; 4] };
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         let (w, h) = (base.width as f32, base.height as f32);
-        // J = [[a, b], [c, d]]: rows s and t (texels), columns x and y (pixels).
-        let (a, b, c, d) = (duv_dx.x * w, duv_dy.x * w, duv_dx.y * h, duv_dy.y * h);
-        // J·Jᵀ, whose eigenvalues are σ².
-        let (m00, m01, m11) = (a * a + b * b, a * c + b * d, c * c + d * d);
-        if !(m00.is_finite() && m01.is_finite() && m11.is_finite()) {
-            return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode);
-        }
-        let half_trace = 0.5 * (m00 + m11);
-        let disc = (0.25 * (m00 - m11) * (m00 - m11) + m01 * m01).sqrt();
-        let big = half_trace + disc;
-        let s_max = big.sqrt();
-        if s_max.is_nan() || s_max <= 0.0 {
-            // No footprint at all: the nearest texel.
-            return self.area_mip(uv, Vec2::ZERO, mode);
-        }
-        // σ_min = |det J| / σ_max, which does not cancel as `half_trace − disc` would.
-        let s_min = (a * d - b * c).abs() / s_max;
-        let ratio = s_max / s_min;
-        // One probe per two units of ratio (each probe's box may be 2:1). A ratio at most 0.001
-        // above an even integer takes that many halves, so rounding never adds a probe.
-        let n = if ratio.is_finite() {
-            // ⌈·⌉ of a value in [1, 16] by truncation (no library call on baseline x86-64).
-            let r = (ratio * 0.5 - 1e-3).clamp(1.0, max_probes as f32);
-            let t = r as u32;
-            if (t as f32) < r { t + 1 } else { t }
-        } else {
-            max_probes
+        let f = match footprint(duv_dx, duv_dy, Vec2::new(w, h), max_probes) {
+            Shape::Ellipse(f) => f,
+            Shape::NonFinite => return self.trilinear(uv, self.lambda(duv_dx, duv_dy), mode),
+            Shape::Empty => return self.area_mip(uv, Vec2::ZERO, mode),
         };
-        // The major axis: an eigenvector of J·Jᵀ for σ_max², from whichever row of
-        // (J·Jᵀ − σ²I) is better conditioned.
-        let (e1, e2) = (Vec2::new(m01, big - m00), Vec2::new(big - m11, m01));
-        let e = if e1.length_squared() >= e2.length_squared() { e1 } else { e2 };
-        let e = e.try_normalize().unwrap_or(if m00 >= m11 { Vec2::X } else { Vec2::Y });
-        // Each probe covers a 1/n-th of the major axis and all of the minor one: the box around
-        // that rectangle, in level-0 texels.
-        let step = 1.0 / n as f32;
-        let along = s_max * step;
-        let ext = Vec2::new(
-            ((e.x * along) * (e.x * along) + (e.y * s_min) * (e.y * s_min)).sqrt(),
-            ((e.y * along) * (e.y * along) + (e.x * s_min) * (e.x * s_min)).sqrt(),
-        );
-        let Some(plan) = self.area_plan(ext, mode, fast) else { return [0.0; 4] };
+        let Some(plan) = self.area_plan(f.ext, mode, fast) else { return [0.0; 4] };
+        let (n, step) = (f.n, 1.0 / f.n as f32);
         if n <= 1 {
             return plan.at(uv, mode).to_array();
         }
-        if plan.masked
-            && plan.small
-            && let Some(c) = probes_2x2_repeat_pow2(&plan, uv, e * s_max, n, step)
+        if let Some(level) = plan.masked
+            && plan.probe.small()
+            && uv.x.abs() < 4_194_304.0
+            && uv.y.abs() < 4_194_304.0
         {
-            return c.to_array();
+            return probes_2x2_masked(level, &plan.probe, uv, f.axis, n, step).to_array();
         }
         // The whole axis (one pixel across) in uv units.
-        let axis = Vec2::new(e.x * s_max / w, e.y * s_max / h);
+        let axis = Vec2::new(f.axis.x / w, f.axis.y / h);
         // Offsets are added to coordinates reduced by whole periods, so they keep their precision.
         let reduced = |c: f32, m: Wrap| if m == Wrap::Clamp { c } else { reduce(c, m) };
         let centre = Vec2::new(reduced(uv.x, mode.u), reduced(uv.y, mode.v));
@@ -586,6 +783,40 @@ impl Texture {
             acc += plan.at(centre + o * axis, mode);
         }
         (acc / n as f32).to_array()
+    }
+
+    /// [`Texture::anisotropic`] for each lookup, into `out`: through a [`MaskedChain`] (levels
+    /// and their scales resolved once) where the wrap is `repeat` on both axes, every level is a
+    /// power of two and the probes' boxes fit in 2 × 2 texels (the same arithmetic, so the same
+    /// values), else lookup by lookup.
+    fn anisotropic_many(&self, lookups: &[Lookup], max_probes: u32, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
+        let general = |l: &Lookup| self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, wraps, true);
+        let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
+        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+            out.extend(lookups.iter().map(general));
+            return;
+        };
+        let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
+        out.reserve(lookups.len());
+        for l in lookups {
+            let mut fast = || {
+                if !(l.uv.x.abs() < 4_194_304.0 && l.uv.y.abs() < 4_194_304.0) {
+                    return None;
+                }
+                let Shape::Ellipse(f) = footprint(l.dx, l.dy, chain.size, max_probes) else { return None };
+                let k = ceil_log2(f.ext.x.max(f.ext.y)).min(chain.last);
+                if k >= chain.count && !chain.resolve(self, k) {
+                    return None;
+                }
+                let (level, scale) = chain.levels[k];
+                let probe = ProbeBox::new(f.ext * scale, scale);
+                probe.small().then(|| probes_2x2_masked(level, &probe, l.uv, f.axis, f.n, 1.0 / f.n as f32))
+            };
+            out.push(match fast() {
+                Some(c) => c.to_array(),
+                None => general(l),
+            });
+        }
     }
 
     /// [`Texture::sample`] for many lookups at once, into `out` (cleared first). The filter is
@@ -601,12 +832,39 @@ impl Texture {
         match s.filter {
             Filter::Nearest => out.extend(lookups.iter().map(|l| nearest(base, l.uv.x, l.uv.y, wraps))),
             Filter::Bilinear => out.extend(lookups.iter().map(|l| bilinear(base, l.uv.x, l.uv.y, wraps))),
-            Filter::Trilinear => {
-                out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)))
+            Filter::Trilinear => self.trilinear_many(lookups, wraps, out),
+            Filter::Anisotropic => self.anisotropic_many(lookups, s.anisotropy, wraps, out),
+        }
+    }
+
+    /// [`Texture::trilinear`] at each lookup's level of detail, into `out`: through a
+    /// [`MaskedChain`] when the wrap is `repeat` on both axes and every level is a power of two
+    /// (the same arithmetic, so the same values), else lookup by lookup.
+    fn trilinear_many(&self, lookups: &[Lookup], wraps: Wraps, out: &mut Vec<[f32; 4]>) {
+        let general = |l: &Lookup| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps);
+        let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
+        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+            out.extend(lookups.iter().map(general));
+            return;
+        };
+        out.reserve(lookups.len());
+        for l in lookups {
+            let (u, v) = (l.uv.x, l.uv.y);
+            if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+                out.push(general(l));
+                continue;
             }
-            Filter::Anisotropic => {
-                out.extend(lookups.iter().map(|l| self.anisotropic(l.uv, l.dx, l.dy, s.anisotropy, wraps)))
+            let lambda = chain.lambda(l.dx, l.dy);
+            let k = lambda as usize;
+            let t = lambda - k as f32;
+            let top = k + usize::from(t > 0.0);
+            if top >= chain.count && !chain.resolve(self, top) {
+                out.push(general(l));
+                continue;
             }
+            let ((a, _), (b, _)) = (chain.levels[k], chain.levels[top]);
+            let (near, far) = bilinear_pair(&a, &b, u, v);
+            out.push(if t > 0.0 { near + (far - near) * t } else { near }.to_array());
         }
     }
 
@@ -946,6 +1204,40 @@ mod tests {
         assert!(worst < 2e-5, "{worst}");
         // The fast paths ran (their rounding differs from the general path's somewhere).
         assert!(fast_probes > 1000, "{fast_probes}");
+    }
+
+    #[test]
+    fn the_batched_paths_are_the_single_lookups_bit_for_bit() {
+        // Random footprints from magnified to 1:200, at coordinates up to ±60 repeats: the
+        // batches (masked chains, and SSE2 on x86-64) give exactly what single lookups give.
+        let base = checker(64, 4).levels.swap_remove(0);
+        let mut t = Texture::from_level(base);
+        t.mips_on_demand();
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let lookups: Vec<Lookup> = (0..5000)
+            .map(|_| {
+                let uv = Vec2::new(rnd() * 60.0, rnd() * 60.0);
+                let scale = 10f32.powf(rnd() * 2.5 - 1.0) / 64.0;
+                let dx = Vec2::new(rnd(), rnd()) * scale;
+                let dy = Vec2::new(rnd(), rnd()) * scale * 10f32.powf(rnd());
+                Lookup { uv, dx, dy }
+            })
+            .collect();
+        let mut out = Vec::new();
+        for filter in [Filter::Trilinear, Filter::Anisotropic] {
+            let sampler = s(filter, Wrap::Repeat);
+            t.sample_many(&sampler, &lookups, &mut out);
+            assert_eq!(out.len(), lookups.len());
+            for (l, got) in lookups.iter().zip(&out) {
+                let want = t.sample(&sampler, l.uv, l.dx, l.dy);
+                assert_eq!(*got, want, "{filter:?} at {l:?}");
+            }
+        }
+        assert!(t.built_on_demand(), "minified lookups built the chain");
     }
 
     fn checker(n: u32, c: u32) -> Texture {
