@@ -7,27 +7,71 @@
 //! on an edge: an edge owns them if it is a *top* edge (horizontal, interior below) or a *left*
 //! edge (interior to its right, in y-down window space).
 //!
-//! A set-up triangle is 40 bytes, stored once per tile it touches by [`super::bin`]; the depth
-//! plane is kept relative to the first vertex, so f32 loses nothing that matters far from the
-//! origin.
+//! Most triangles of a dense mesh cover a sample or two. A triangle whose vertices span less
+//! than [`SMALL_EXTENT`] on both axes is *small*: its sample bounding box has at most 8 × 8
+//! samples, and setup evaluates its edge functions at all of them at once, keeping a coverage
+//! mask ([`Small`]); tiles then visit the mask's bits and never see the edge functions. Other
+//! triangles keep their vertices ([`Shape::Big`]) and are walked per tile (see [`super::tile`]).
+//! Both give the same samples: the mask is the walk, done once.
+//!
+//! The depth plane is kept relative to the first vertex, so f32 loses nothing that matters far
+//! from the origin. Depth is evaluated the same way for both shapes (see [`Tri::depth_at`]).
 
 use super::{Cull, ONE, SUBPIXEL_BITS, ScreenVertex, TileRect, Viewport};
 
-/// A set-up triangle, ready to walk.
+/// Vertex extent (24.8 fixed point, on each axis) below which a triangle is *small*: its
+/// sample centres then lie in at most 8 consecutive columns and 8 consecutive rows.
+pub const SMALL_EXTENT: i32 = 8 * ONE as i32;
+
+/// A set-up triangle, ready to walk (48 bytes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tri {
-    /// Columns of the vertices, 24.8 fixed point, ordered for positive area.
-    pub x: [i32; 3],
-    /// Rows of the vertices, 24.8 fixed point.
-    pub y: [i32; 3],
+    /// Visibility id.
+    pub id: u32,
     /// Window depth at vertex 0.
     pub z: f32,
     /// Depth slope per sample along x.
     pub dzdx: f32,
     /// Depth slope per sample along y.
     pub dzdy: f32,
-    /// Visibility id.
-    pub id: u32,
+    /// Coverage: precomputed, or the vertices to walk.
+    pub shape: Shape,
+}
+
+/// How a set-up triangle's coverage is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// A small triangle with its coverage computed at setup.
+    Small(Small),
+    /// Any other triangle: columns and rows of the vertices, 24.8 fixed point, ordered for
+    /// positive area (vertex 0 is the depth plane's origin).
+    Big {
+        /// Columns.
+        x: [i32; 3],
+        /// Rows.
+        y: [i32; 3],
+    },
+}
+
+/// The coverage of a small triangle within its sample bounding box (at most 8 × 8 samples,
+/// inside the viewport).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Small {
+    /// Bit `8·r + c` is set when sample (`x0 + c`, `y0 + r`) is covered (fill rule applied).
+    /// Never zero.
+    pub mask: u64,
+    /// First column of the bounding box.
+    pub x0: u16,
+    /// First row of the bounding box.
+    pub y0: u16,
+    /// Last column of the bounding box (inclusive).
+    pub x1: u16,
+    /// Last row of the bounding box (inclusive).
+    pub y1: u16,
+    /// Centre of sample (`x0`, `y0`) minus vertex 0, along x, 24.8 fixed point.
+    pub dx0: i16,
+    /// The same along y.
+    pub dy0: i16,
 }
 
 #[inline(always)]
@@ -61,11 +105,118 @@ pub fn sample_bbox(x: [i32; 3], y: [i32; 3], w: u32, h: u32) -> [i64; 4] {
     [bx0, by0, bx1, by1]
 }
 
+/// The three edge functions of the triangle `(x, y)` (positive area) at the centre of sample
+/// (i, j), biased by the fill rule so that a sample is covered exactly when all three are ≥ 0.
+/// Edge `k` is opposite vertex `k`.
+#[inline(always)]
+pub fn edges_at(x: [i32; 3], y: [i32; 3], i: u32, j: u32) -> [i64; 3] {
+    let px = i as i64 * ONE + ONE / 2;
+    let py = j as i64 * ONE + ONE / 2;
+    let (x, y) = (x.map(|v| v as i64), y.map(|v| v as i64));
+    let e = |a: usize, b: usize| {
+        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+        dx * (py - y[a]) - dy * (px - x[a]) + top_left(dx, dy) - 1
+    };
+    [e(1, 2), e(2, 0), e(0, 1)]
+}
+
+/// Per-sample steps of the edge functions of `(x, y)` along x and along y.
+#[inline(always)]
+pub fn steps(x: [i32; 3], y: [i32; 3]) -> ([i64; 3], [i64; 3]) {
+    let (x, y) = (x.map(|v| v as i64), y.map(|v| v as i64));
+    let sx = |a: usize, b: usize| -(y[b] - y[a]) * ONE;
+    let sy = |a: usize, b: usize| (x[b] - x[a]) * ONE;
+    ([sx(1, 2), sx(2, 0), sx(0, 1)], [sy(1, 2), sy(2, 0), sy(0, 1)])
+}
+
+/// `!(e0 | e1 | e2) >> 31`: 1 when all three edge functions are ≥ 0 (the sample is covered).
+#[inline(always)]
+fn inside(e: [i32; 3]) -> u64 {
+    (!(e[0] | e[1] | e[2]) as u32 >> 31) as u64
+}
+
+#[inline(always)]
+fn add3(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// The coverage mask (see [`Small::mask`]) of the small triangle `(x, y)` over the sample box
+/// `b` (inclusive, at most 8 × 8, inside the viewport): the per-tile walk's edge tests, once.
+///
+/// Coordinates are taken relative to the centre of the box's first sample; they are then
+/// below 2^12 in magnitude, so the edge functions (the same integers as [`edges_at`]'s) and
+/// their steps over the box fit in `i32`. A sample outside the triangle's vertex bounding box
+/// is outside the triangle, so some edge function is negative there: evaluating a 2 × 2
+/// block, or rows of 4, for a smaller box sets no extra bit, as long as they stay in the
+/// viewport.
+#[inline(always)]
+fn coverage(x: [i32; 3], y: [i32; 3], b: [i64; 4], vp: Viewport) -> u64 {
+    let (ox, oy) = ((b[0] * ONE + ONE / 2) as i32, (b[1] * ONE + ONE / 2) as i32);
+    let (x, y) = (x.map(|v| v - ox), y.map(|v| v - oy));
+    // Edge a → b at the origin: dx·(0 − ya) − dy·(0 − xa) = xa·yb − xb·ya, biased by the fill
+    // rule. Top-left (dy < 0, or dy = 0 and dx > 0) is `dy·2^14 − dx < 0`, as |dx| < 2^13.
+    let edge = |a: usize, b: usize| {
+        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+        let bias = !(((dy << 14) - dx) >> 31);
+        (x[a] * y[b] - x[b] * y[a] + bias, -dy * ONE as i32, dx * ONE as i32)
+    };
+    let (e1, e2, e0) = (edge(1, 2), edge(2, 0), edge(0, 1));
+    let (e, sx, sy) = ([e1.0, e2.0, e0.0], [e1.1, e2.1, e0.1], [e1.2, e2.2, e0.2]);
+    let (w, h) = ((b[2] - b[0]) as u32 + 1, (b[3] - b[1]) as u32 + 1);
+    if w <= 2 && h <= 2 && b[0] + 1 < vp.width as i64 && b[1] + 1 < vp.height as i64 {
+        let (e10, e01) = (add3(e, sx), add3(e, sy));
+        return inside(e) | inside(e10) << 1 | inside(e01) << 8 | inside(add3(e01, sx)) << 9;
+    }
+    let mut mask = 0u64;
+    let mut row = e;
+    if w <= 4 && h <= 4 && b[0] + 3 < vp.width as i64 {
+        // Rows of four columns, unrolled (a loop over rows gets vectorized across rows, at a
+        // cost far above these few samples).
+        let (sx2, sx3) = (add3(sx, sx), add3(add3(sx, sx), sx));
+        let bits = |row: [i32; 3]| {
+            inside(row)
+                | inside(add3(row, sx)) << 1
+                | inside(add3(row, sx2)) << 2
+                | inside(add3(row, sx3)) << 3
+        };
+        mask = bits(row);
+        if h > 1 {
+            row = add3(row, sy);
+            mask |= bits(row) << 8;
+            if h > 2 {
+                row = add3(row, sy);
+                mask |= bits(row) << 16;
+                if h > 3 {
+                    mask |= bits(add3(row, sy)) << 24;
+                }
+            }
+        }
+        return mask;
+    }
+    for r in 0..h {
+        let mut v = row;
+        for c in 0..w {
+            mask |= inside(v) << (8 * r + c);
+            v = add3(v, sx);
+        }
+        row = add3(row, sy);
+    }
+    mask
+}
+
+/// What [`setup`] makes of a triangle that survives culling and covers a part of the viewport.
+#[derive(Debug, Clone, Copy)]
+pub enum SetUp {
+    /// The triangle, with its inclusive sample bounding box `[x0, y0, x1, y1]`.
+    Tri(Tri, [u32; 4]),
+    /// A small triangle that covers no sample centre: nothing to draw.
+    Empty,
+}
+
 /// Sets up a triangle from its window-space vertices (in submission order). `None` when it is
-/// culled, degenerate, or covers no sample centre of the viewport; else the triangle and its
-/// inclusive sample bounding box `[x0, y0, x1, y1]`.
-#[inline]
-pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<(Tri, [u32; 4])> {
+/// culled, degenerate, or its bounding box holds no sample centre of the viewport.
+#[inline(always)]
+pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<SetUp> {
     let area = area2(&v);
     let front = area < 0;
     let culled = match cull {
@@ -79,10 +230,33 @@ pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<
     let (v, area) = if area > 0 { ([v[0], v[1], v[2]], area) } else { ([v[0], v[2], v[1]], -area) };
     let x = [v[0].x, v[1].x, v[2].x];
     let y = [v[0].y, v[1].y, v[2].y];
-    let b = sample_bbox(x, y, vp.width, vp.height);
-    if b[0] > b[2] || b[1] > b[3] {
+    let (lo_x, hi_x) = (x[0].min(x[1]).min(x[2]), x[0].max(x[1]).max(x[2]));
+    let (lo_y, hi_y) = (y[0].min(y[1]).min(y[2]), y[0].max(y[1]).max(y[2]));
+    let (bx0, bx1) = sample_range(lo_x, hi_x, vp.width - 1);
+    let (by0, by1) = sample_range(lo_y, hi_y, vp.height - 1);
+    if bx0 > bx1 || by0 > by1 {
         return None;
     }
+    let b = [bx0, by0, bx1, by1];
+    let shape = if hi_x - lo_x < SMALL_EXTENT && hi_y - lo_y < SMALL_EXTENT {
+        let mask = coverage(x, y, b, vp);
+        if mask == 0 {
+            return Some(SetUp::Empty);
+        }
+        // Sample centres of the box are within [lo, hi], vertex 0 too, and hi − lo < 2^11;
+        // the box is inside the viewport (< 2^15): all fit.
+        Shape::Small(Small {
+            mask,
+            x0: bx0 as u16,
+            y0: by0 as u16,
+            x1: bx1 as u16,
+            y1: by1 as u16,
+            dx0: (bx0 * ONE + ONE / 2 - x[0] as i64) as i16,
+            dy0: (by0 * ONE + ONE / 2 - y[0] as i64) as i16,
+        })
+    } else {
+        Shape::Big { x, y }
+    };
     // Depth plane through the three snapped vertices, in sample units, relative to vertex 0.
     let (ex1, ey1) = ((x[1] - x[0]) as f32, (y[1] - y[0]) as f32);
     let (ex2, ey2) = ((x[2] - x[0]) as f32, (y[2] - y[0]) as f32);
@@ -90,52 +264,38 @@ pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<
     let k = ONE as f32 / area as f32;
     let dzdx = (dz1 * ey2 - dz2 * ey1) * k;
     let dzdy = (ex1 * dz2 - ex2 * dz1) * k;
-    let tri = Tri { x, y, z: v[0].z, dzdx, dzdy, id };
-    Some((tri, [b[0] as u32, b[1] as u32, b[2] as u32, b[3] as u32]))
+    let tri = Tri { id, z: v[0].z, dzdx, dzdy, shape };
+    Some(SetUp::Tri(tri, [bx0 as u32, by0 as u32, bx1 as u32, by1 as u32]))
 }
 
 impl Tri {
-    /// The three edge functions at the centre of sample (i, j), biased by the fill rule so that
-    /// a sample is covered exactly when all three are ≥ 0. Edge `k` is opposite vertex `k`.
-    #[inline(always)]
-    pub fn edges_at(&self, i: u32, j: u32) -> [i64; 3] {
-        let px = i as i64 * ONE + ONE / 2;
-        let py = j as i64 * ONE + ONE / 2;
-        let (x, y) = (self.x.map(|v| v as i64), self.y.map(|v| v as i64));
-        let e = |a: usize, b: usize| {
-            let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-            dx * (py - y[a]) - dy * (px - x[a]) + top_left(dx, dy) - 1
-        };
-        [e(1, 2), e(2, 0), e(0, 1)]
-    }
-
-    /// Per-sample steps of the edge functions along x and along y.
-    #[inline(always)]
-    pub fn steps(&self) -> ([i64; 3], [i64; 3]) {
-        let (x, y) = (self.x.map(|v| v as i64), self.y.map(|v| v as i64));
-        let sx = |a: usize, b: usize| -(y[b] - y[a]) * ONE;
-        let sy = |a: usize, b: usize| (x[b] - x[a]) * ONE;
-        ([sx(1, 2), sx(2, 0), sx(0, 1)], [sy(1, 2), sy(2, 0), sy(0, 1)])
-    }
-
-    /// Window depth at the centre of sample (i, j).
-    #[inline(always)]
-    pub fn depth_at(&self, i: u32, j: u32) -> f32 {
-        let s = 1.0 / ONE as f32;
-        let dx = (i as i64 * ONE + ONE / 2 - self.x[0] as i64) as f32 * s;
-        let dy = (j as i64 * ONE + ONE / 2 - self.y[0] as i64) as f32 * s;
-        self.z + self.dzdx * dx + self.dzdy * dy
-    }
-
-    /// The inclusive sample bounding box within `rect`, `None` if they do not meet.
-    #[inline(always)]
-    pub fn bbox_in(&self, rect: TileRect) -> Option<[u32; 4]> {
-        let b = sample_bbox(self.x, self.y, rect.x0 + rect.w, rect.y0 + rect.h);
-        let x0 = b[0].max(rect.x0 as i64);
-        let y0 = b[1].max(rect.y0 as i64);
-        if x0 > b[2] || y0 > b[3] {
-            return None;
+    /// The inclusive sample bounding box `[x0, y0, x1, y1]` within the viewport, as [`setup`]
+    /// gave it.
+    pub fn sample_box(&self, vp: Viewport) -> [u32; 4] {
+        match self.shape {
+            Shape::Small(s) => [s.x0 as u32, s.y0 as u32, s.x1 as u32, s.y1 as u32],
+            Shape::Big { x, y } => sample_bbox(x, y, vp.width, vp.height).map(|v| v as u32),
         }
-        Some([x0 as u32, y0 as u32, b[2] as u32, b[3] as u32])
     }
+
+    /// Window depth at the centre of the sample `(dx, dy)` away from vertex 0 (24.8 fixed
+    /// point), before clamping: `z + dzdx·dx + dzdy·dy`, in this order, in f32.
+    #[inline(always)]
+    pub fn depth_at(&self, dx: i64, dy: i64) -> f32 {
+        let s = 1.0 / ONE as f32;
+        self.z + self.dzdx * (dx as f32 * s) + self.dzdy * (dy as f32 * s)
+    }
+}
+
+/// The inclusive sample bounding box of the triangle `(x, y)` within `rect`, `None` if they do
+/// not meet.
+#[inline(always)]
+pub fn bbox_in(x: [i32; 3], y: [i32; 3], rect: TileRect) -> Option<[u32; 4]> {
+    let b = sample_bbox(x, y, rect.x0 + rect.w, rect.y0 + rect.h);
+    let x0 = b[0].max(rect.x0 as i64);
+    let y0 = b[1].max(rect.y0 as i64);
+    if x0 > b[2] || y0 > b[3] {
+        return None;
+    }
+    Some([x0 as u32, y0 as u32, b[2] as u32, b[3] as u32])
 }
