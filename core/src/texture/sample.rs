@@ -543,8 +543,16 @@ fn overlap_lengths(c: f32, e: f32) -> (i32, [f32; 2]) {
 /// 2 × 2 texels: the centre is reduced and scaled to texels once and the probes stepped from it
 /// (the masks wrap them), so a probe costs its four texels and their weights. The caller checks
 /// `|uv| < 2²²` per axis.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 #[inline(always)]
-fn probes_2x2_masked(level: MaskedLevel<'_>, b: &ProbeBox, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Vec4 {
+fn probes_2x2_masked_scalar(
+    level: MaskedLevel<'_>,
+    b: &ProbeBox,
+    uv: Vec2,
+    axis0: Vec2,
+    n: u32,
+    step: f32,
+) -> Vec4 {
     let (w, h) = (level.w, level.h);
     let wu = w as usize;
     let t = level.texels;
@@ -569,6 +577,68 @@ fn probes_2x2_masked(level: MaskedLevel<'_>, b: &ProbeBox, uv: Vec2, axis0: Vec2
         acc += wy[0] * top + wy[1] * bottom;
     }
     acc * (step / b.area)
+}
+
+/// [`probes_2x2_masked_scalar`] everywhere but on x86-64.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn probes_2x2_masked(level: MaskedLevel<'_>, b: &ProbeBox, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Vec4 {
+    probes_2x2_masked_scalar(level, b, uv, axis0, n, step)
+}
+
+/// [`probes_2x2_masked_scalar`] with SSE2 (part of x86-64): a probe's `x` and `y` in one
+/// register through [`overlap_lengths`]' arithmetic (the same operations, so the same values).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn probes_2x2_masked(level: MaskedLevel<'_>, b: &ProbeBox, uv: Vec2, axis0: Vec2, n: u32, step: f32) -> Vec4 {
+    use std::arch::x86_64::*;
+    let t = level.texels;
+    let (xc, yc) = ((uv.x - floor_small(uv.x)) * level.size.x, (uv.y - floor_small(uv.y)) * level.size.y);
+    let (sx, sy) = (axis0.x * b.scale.x, axis0.y * b.scale.y);
+    // SAFETY: SSE2 is part of the x86-64 baseline, so every target of this `cfg` has it. Every
+    // texel index is `row·w + col` with `col ≤ w − 1`, `row ≤ h − 1` (masks), so below `w·h`,
+    // which `MaskedLevel::new` checked is `t.len()`.
+    unsafe {
+        let at = |i: usize| Vec4::from_array(*t.get_unchecked(i));
+        let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+        let c = _mm_setr_ps(xc, yc, 0.0, 0.0);
+        let s = _mm_setr_ps(sx, sy, 0.0, 0.0);
+        let e = _mm_setr_ps(b.ext.x, b.ext.y, 0.0, 0.0);
+        let half_e = _mm_mul_ps(_mm_set1_ps(0.5), e);
+        // A side of (almost) 0 is a point: all its weight on the texel under it.
+        let point = _mm_cmple_ps(e, _mm_set1_ps(1e-6));
+        let mask = _mm_setr_epi32(level.mask[0], level.mask[1], 0, 0);
+        let magic = _mm_set1_ps(MAGIC);
+        let mut acc = Vec4::ZERO;
+        for k in 0..n {
+            let o = (k as f32 + 0.5) * step - 0.5;
+            let p = _mm_add_ps(c, _mm_mul_ps(_mm_set1_ps(o), s));
+            let r = _mm_sub_ps(_mm_add_ps(p, magic), magic);
+            let ci = _mm_sub_ps(r, _mm_and_ps(_mm_cmpgt_ps(r, p), one));
+            let d = _mm_sub_ps(_mm_sub_ps(p, ci), half_e);
+            let back = _mm_andnot_ps(point, _mm_and_ps(_mm_cmplt_ps(d, zero), one));
+            let first = _mm_min_ps(_mm_sub_ps(one, _mm_add_ps(d, back)), e);
+            let second = _mm_andnot_ps(point, _mm_sub_ps(e, first));
+            let first = _mm_or_ps(_mm_and_ps(point, one), _mm_andnot_ps(point, first));
+            // Whole values under 2²² in magnitude: the conversion is exact.
+            let i = _mm_cvttps_epi32(_mm_sub_ps(ci, back));
+            let lo = std::mem::transmute::<__m128i, [i32; 4]>(_mm_and_si128(i, mask));
+            let hi = std::mem::transmute::<__m128i, [i32; 4]>(_mm_and_si128(
+                _mm_add_epi32(i, _mm_set1_epi32(1)),
+                mask,
+            ));
+            let (w0, w1) = (
+                std::mem::transmute::<__m128, [f32; 4]>(first),
+                std::mem::transmute::<__m128, [f32; 4]>(second),
+            );
+            let (c0, c1) = (lo[0] as usize, hi[0] as usize);
+            let (r0, r1) = ((lo[1] as usize) << level.shift, (hi[1] as usize) << level.shift);
+            let top = w0[0] * at(r0 + c0) + w1[0] * at(r0 + c1);
+            let bottom = w0[0] * at(r1 + c0) + w1[0] * at(r1 + c1);
+            acc += w0[1] * top + w1[1] * bottom;
+        }
+        acc * (step / b.area)
+    }
 }
 
 /// An anisotropic footprint ([`footprint`]): how many probes, along which axis, with which
@@ -1204,6 +1274,32 @@ mod tests {
         assert!(worst < 2e-5, "{worst}");
         // The fast paths ran (their rounding differs from the general path's somewhere).
         assert!(fast_probes > 1000, "{fast_probes}");
+    }
+
+    #[test]
+    fn the_sse2_kernels_are_the_scalar_ones_bit_for_bit() {
+        let t = checker(64, 4);
+        let (a, b) = (MaskedLevel::new(&t.levels[2]).unwrap(), MaskedLevel::new(&t.levels[3]).unwrap());
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        for _ in 0..20_000 {
+            let uv = Vec2::new(rnd() * 300.0, rnd() * 300.0);
+            assert_eq!(
+                bilinear_pair(&a, &b, uv.x, uv.y),
+                (a.bilinear(uv.x, uv.y), b.bilinear(uv.x, uv.y)),
+                "{uv}"
+            );
+            // Boxes of 0 to 1 texel (a side of 0 too), up to 16 probes along any axis.
+            let side = |r: f32| if r < -0.8 { 0.0 } else { r.abs() };
+            let probe = ProbeBox::new(Vec2::new(side(rnd()), side(rnd())), Vec2::splat(0.25));
+            let (axis, n) = (Vec2::new(rnd(), rnd()) * 40.0, 1 + (rnd().abs() * 15.0) as u32);
+            let step = 1.0 / n as f32;
+            let fast = probes_2x2_masked(a, &probe, uv, axis, n, step);
+            assert_eq!(fast, probes_2x2_masked_scalar(a, &probe, uv, axis, n, step), "{uv} {axis} {n}");
+        }
     }
 
     #[test]
