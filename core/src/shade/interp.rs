@@ -15,9 +15,9 @@
 //!
 //! **Flat** weights put everything on the last (provoking) vertex.
 
-use glam::{DVec3, Vec2, Vec4};
+use glam::{DVec3, Vec4};
 
-use crate::texture::Lookup;
+use crate::texture::{Lookups, ProjectiveRow};
 
 /// How varyings are interpolated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -133,31 +133,13 @@ impl PlaneRow {
     }
 
     /// The lookups of the next `n` samples (coordinates, and their derivatives per sample when
-    /// `derivatives`), appended to `out`; false (and stops) at a sample on the plane's horizon.
-    #[inline(always)]
-    pub fn lookups(&mut self, n: usize, derivatives: bool, out: &mut Vec<Lookup>) -> bool {
-        out.reserve(n);
-        for _ in 0..n {
-            let a = self.at;
-            self.at += self.step;
-            let r = 1.0 / a.z;
-            if !(r.is_finite() && a.z != 0.0) {
-                return false;
-            }
-            let (u, v) = (a.x * r, a.y * r);
-            let uv = Vec2::new(u as f32, v as f32);
-            out.push(if derivatives {
-                let (x, y) = (self.x, self.y);
-                Lookup {
-                    uv,
-                    dx: Vec2::new(((x.x - u * x.z) * r) as f32, ((x.y - v * x.z) * r) as f32),
-                    dy: Vec2::new(((y.x - u * y.z) * r) as f32, ((y.y - v * y.z) * r) as f32),
-                }
-            } else {
-                Lookup { uv, ..Lookup::default() }
-            });
-        }
-        true
+    /// `derivatives`, else zeros) into `out`, which then holds exactly these; false if a sample
+    /// lies on the plane's horizon (`out` is then unspecified). See [`Lookups::project`].
+    #[inline]
+    pub fn lookups(&mut self, n: usize, derivatives: bool, out: &mut Lookups) -> bool {
+        let row = ProjectiveRow { at: self.at, step: self.step, dx: self.x, dy: self.y };
+        self.at += self.step * n as f64;
+        out.project(&row, n, derivatives)
     }
 }
 
@@ -443,6 +425,7 @@ fn affine_clipped(c: [Vec4; 3], x: f64, y: f64) -> Option<[f64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Vec2;
 
     fn tri() -> [Vec4; 3] {
         [Vec4::new(-1.0, -1.0, 0.0, 1.0), Vec4::new(2.0, -2.0, 1.0, 2.0), Vec4::new(0.0, 3.0, 2.0, 3.0)]
@@ -552,7 +535,7 @@ mod tests {
         let plane = Plane2::new(&s, [Vec2::new(0.0, 0.0), Vec2::new(3.0, -1.0), Vec2::new(0.5, 2.0)]);
         let (x0, y, step) = (0.1, 0.2, [1e-3, 2e-3]);
         for derivatives in [true, false] {
-            let mut out = Vec::new();
+            let mut out = Lookups::default();
             assert!(PlaneRow::new(&plane, x0, y, step).lookups(200, derivatives, &mut out));
             assert_eq!(out.len(), 200);
             for (k, l) in out.iter().enumerate() {
@@ -568,7 +551,7 @@ mod tests {
         }
         // A row that reaches the horizon (denominator y) stops there.
         let horizon = Plane2 { nu: DVec3::new(1.0, 0.0, 0.0), nv: DVec3::ZERO, d: DVec3::new(0.0, 1.0, 0.0) };
-        assert!(!PlaneRow::new(&horizon, 0.0, 0.0, step).lookups(3, true, &mut Vec::new()));
+        assert!(!PlaneRow::new(&horizon, 0.0, 0.0, step).lookups(3, true, &mut Lookups::default()));
     }
 
     #[test]

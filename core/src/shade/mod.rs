@@ -15,7 +15,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
-use crate::texture::{Lookup, Sampler, Texture};
+use crate::texture::{Lookups, Sampler, Texture};
 use interp::{Mode, Plane2, PlaneRow, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
@@ -117,7 +117,7 @@ pub struct ShadeScratch {
     tris: Vec<(u32, [u32; 3])>,
     clips: Vec<[Vec4; 3]>,
     planes: Vec<Option<Plane2>>,
-    lookups: Vec<Lookup>,
+    lookups: Lookups,
     texels: Vec<[f32; 4]>,
 }
 
@@ -240,7 +240,6 @@ impl<'a> ShadeContext<'a> {
                     }
                     continue;
                 };
-                lookups.clear();
                 // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
                 let mut row = PlaneRow::new(plane, ndc_x(span.start as u32), y, [sx, sy]);
                 if !row.lookups(len, t.sampler.needs_mips(), lookups) {
@@ -362,7 +361,9 @@ fn premultiply(c: Vec4, mode: AlphaMode) -> [f32; 4] {
         AlphaMode::Blend if c.w > 1.0 - 1e-6 => 1.0,
         AlphaMode::Blend => c.w.max(0.0),
     };
-    [c.x * a, c.y * a, c.z * a, a]
+    let mut p = c * a;
+    p.w = a;
+    p.to_array()
 }
 
 #[inline]

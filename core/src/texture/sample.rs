@@ -38,11 +38,14 @@
 //! index is wrapped into its level and fetched with a checked read, so nothing indexes out of
 //! bounds and no lookup turns finite texels into NaN.
 
-use glam::{Vec2, Vec4};
+use glam::{DVec3, Vec2, Vec4};
 
 use super::wrap::{reduce, wrap};
 use super::{Level, Texture};
 use crate::scene::{Filter, TextureRef, Wrap};
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 
 /// How a texture is read: the filter, what lies outside `0..1`, and the most probes along the
 /// major axis of an anisotropic footprint.
@@ -723,6 +726,146 @@ pub struct Lookup {
     pub dy: Vec2,
 }
 
+/// Many lookups by component (a structure of arrays), so a vector unit reads eight of each
+/// at once. Every component holds [`Lookups::len`] values.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Lookups {
+    u: Vec<f32>,
+    v: Vec<f32>,
+    dudx: Vec<f32>,
+    dvdx: Vec<f32>,
+    dudy: Vec<f32>,
+    dvdy: Vec<f32>,
+}
+
+impl Lookups {
+    /// How many lookups.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.u.len()
+    }
+
+    /// Whether there are none.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.u.is_empty()
+    }
+
+    /// Appends one lookup.
+    pub fn push(&mut self, l: Lookup) {
+        self.u.push(l.uv.x);
+        self.v.push(l.uv.y);
+        self.dudx.push(l.dx.x);
+        self.dvdx.push(l.dx.y);
+        self.dudy.push(l.dy.x);
+        self.dvdy.push(l.dy.y);
+    }
+
+    /// Lookup `i`.
+    ///
+    /// # Panics
+    /// If `i ≥ len`.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Lookup {
+        Lookup {
+            uv: Vec2::new(self.u[i], self.v[i]),
+            dx: Vec2::new(self.dudx[i], self.dvdx[i]),
+            dy: Vec2::new(self.dudy[i], self.dvdy[i]),
+        }
+    }
+
+    /// The lookups in order.
+    pub fn iter(&self) -> impl Iterator<Item = Lookup> + '_ {
+        (0..self.len()).map(|i| self.get(i))
+    }
+
+    /// Exactly `n` lookups (new ones zero), as the components `[u, v, ∂u/∂x, ∂v/∂x, ∂u/∂y, ∂v/∂y]`
+    /// to write.
+    pub fn resize(&mut self, n: usize) -> [&mut [f32]; 6] {
+        let Lookups { u, v, dudx, dvdx, dudy, dvdy } = self;
+        [u, v, dudx, dvdx, dudy, dvdy].map(|c| {
+            c.resize(n, 0.0);
+            c.as_mut_slice()
+        })
+    }
+
+    /// The components `[u, v, ∂u/∂x, ∂v/∂x, ∂u/∂y, ∂v/∂y]`, each [`Lookups::len`] long.
+    #[inline]
+    pub fn columns(&self) -> [&[f32]; 6] {
+        [&self.u, &self.v, &self.dudx, &self.dvdx, &self.dudy, &self.dvdy]
+    }
+}
+
+/// Texture coordinates along a row of samples that are a ratio of planes (perspective-correct
+/// interpolation): at sample `k`, `p = at + k·step` and `uv = (p.x, p.y) / p.z`; moving one
+/// sample along x adds `dx` to `p`, along y `dy`, so the derivatives of `uv` are
+/// `((dx.x, dx.y) − uv·dx.z) / p.z` and the same with `dy`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProjectiveRow {
+    /// `p` at the first sample.
+    pub at: DVec3,
+    /// What one sample along the row adds to `p`.
+    pub step: DVec3,
+    /// What one sample along x adds to `p` (the footprint's x side).
+    pub dx: DVec3,
+    /// What one sample along y adds to `p`.
+    pub dy: DVec3,
+}
+
+impl Lookups {
+    /// The first `n` lookups of `row` (and their derivatives when `derivatives`, else zeros):
+    /// afterwards `self` holds exactly these. False if a sample lies on the row's horizon
+    /// (`p.z` zero, or so small its reciprocal overflows), and the lookups are then unspecified.
+    pub fn project(&mut self, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            return unsafe { avx2::project(self, row, n, derivatives) };
+        }
+        self.project_with(row, n, derivatives)
+    }
+
+    /// [`Lookups::project`] as plain arithmetic (each sample's `p` computed from `at`, not
+    /// summed, so the loop has no carried dependency and compiles to vectors; the AVX2 build
+    /// of it does the same operations, so it gives the same values).
+    #[inline(always)]
+    fn project_with(&mut self, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
+        let [u, v, dudx, dvdx, dudy, dvdy] = self.resize(n);
+        let (u, v) = (&mut u[..n], &mut v[..n]);
+        let (dudx, dvdx, dudy, dvdy) = (&mut dudx[..n], &mut dvdx[..n], &mut dudy[..n], &mut dvdy[..n]);
+        let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
+        let mut ok = true;
+        for k in 0..n {
+            let kf = k as f64;
+            let (px, py, pz) = (a.x + s.x * kf, a.y + s.y * kf, a.z + s.z * kf);
+            let r = 1.0 / pz;
+            ok &= r.is_finite() & (pz != 0.0);
+            let (uk, vk) = (px * r, py * r);
+            u[k] = uk as f32;
+            v[k] = vk as f32;
+            if derivatives {
+                dudx[k] = ((x.x - uk * x.z) * r) as f32;
+                dvdx[k] = ((x.y - vk * x.z) * r) as f32;
+                dudy[k] = ((y.x - uk * y.z) * r) as f32;
+                dvdy[k] = ((y.y - vk * y.z) * r) as f32;
+            } else {
+                (dudx[k], dvdx[k], dudy[k], dvdy[k]) = (0.0, 0.0, 0.0, 0.0);
+            }
+        }
+        ok
+    }
+}
+
+impl FromIterator<Lookup> for Lookups {
+    fn from_iter<I: IntoIterator<Item = Lookup>>(iter: I) -> Self {
+        let mut out = Lookups::default();
+        for l in iter {
+            out.push(l);
+        }
+        out
+    }
+}
+
 impl Texture {
     /// An [`area`] lookup of a box `ext0` level-0 texels wide, in the mip level(s) where it is
     /// about one texel: level 0 when it fits in a texel there, else levels `⌊λ⌋` and `⌊λ⌋ + 1`
@@ -859,16 +1002,17 @@ impl Texture {
     /// and their scales resolved once) where the wrap is `repeat` on both axes, every level is a
     /// power of two and the probes' boxes fit in 2 × 2 texels (the same arithmetic, so the same
     /// values), else lookup by lookup.
-    fn anisotropic_many(&self, lookups: &[Lookup], max_probes: u32, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
+    fn anisotropic_many(&self, lookups: &Lookups, max_probes: u32, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let general = |l: &Lookup| self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, wraps, true);
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
-            out.extend(lookups.iter().map(general));
+            out.extend(lookups.iter().map(|l| general(&l)));
             return;
         };
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         out.reserve(lookups.len());
-        for l in lookups {
+        for l in lookups.iter() {
+            let l = &l;
             let mut fast = || {
                 if !(l.uv.x.abs() < 4_194_304.0 && l.uv.y.abs() < 4_194_304.0) {
                     return None;
@@ -892,7 +1036,7 @@ impl Texture {
     /// [`Texture::sample`] for many lookups at once, into `out` (cleared first). The filter is
     /// chosen once and each filter's loop is tight, so the texel fetches of neighbouring
     /// lookups, which are independent, are in flight together.
-    pub fn sample_many(&self, s: &Sampler, lookups: &[Lookup], out: &mut Vec<[f32; 4]>) {
+    pub fn sample_many(&self, s: &Sampler, lookups: &Lookups, out: &mut Vec<[f32; 4]>) {
         out.clear();
         let Some(base) = self.levels.first() else {
             out.resize(lookups.len(), [0.0; 4]);
@@ -900,8 +1044,14 @@ impl Texture {
         };
         let wraps = s.wraps();
         match s.filter {
-            Filter::Nearest => out.extend(lookups.iter().map(|l| nearest(base, l.uv.x, l.uv.y, wraps))),
-            Filter::Bilinear => out.extend(lookups.iter().map(|l| bilinear(base, l.uv.x, l.uv.y, wraps))),
+            Filter::Nearest => {
+                let [u, v, ..] = lookups.columns();
+                out.extend(u.iter().zip(v).map(|(&u, &v)| nearest(base, u, v, wraps)));
+            }
+            Filter::Bilinear => {
+                let [u, v, ..] = lookups.columns();
+                out.extend(u.iter().zip(v).map(|(&u, &v)| bilinear(base, u, v, wraps)));
+            }
             Filter::Trilinear => self.trilinear_many(lookups, wraps, out),
             Filter::Anisotropic => self.anisotropic_many(lookups, s.anisotropy, wraps, out),
         }
@@ -910,32 +1060,42 @@ impl Texture {
     /// [`Texture::trilinear`] at each lookup's level of detail, into `out`: through a
     /// [`MaskedChain`] when the wrap is `repeat` on both axes and every level is a power of two
     /// (the same arithmetic, so the same values), else lookup by lookup.
-    fn trilinear_many(&self, lookups: &[Lookup], wraps: Wraps, out: &mut Vec<[f32; 4]>) {
-        let general = |l: &Lookup| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps);
+    fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
-            out.extend(lookups.iter().map(general));
+            out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
             return;
         };
-        out.reserve(lookups.len());
-        for l in lookups {
-            let (u, v) = (l.uv.x, l.uv.y);
-            if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
-                out.push(general(l));
-                continue;
-            }
-            let lambda = chain.lambda(l.dx, l.dy);
-            let k = lambda as usize;
-            let t = lambda - k as f32;
-            let top = k + usize::from(t > 0.0);
-            if top >= chain.count && !chain.resolve(self, top) {
-                out.push(general(l));
-                continue;
-            }
-            let ((a, _), (b, _)) = (chain.levels[k], chain.levels[top]);
-            let (near, far) = bilinear_pair(&a, &b, u, v);
-            out.push(if t > 0.0 { near + (far - near) * t } else { near }.to_array());
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            unsafe { avx2::trilinear_many(self, &mut chain, lookups, out) };
+            return;
         }
+        out.reserve(lookups.len());
+        out.extend(lookups.iter().map(|l| self.trilinear_masked(&mut chain, l)));
+    }
+
+    /// One lookup of [`Texture::trilinear_many`] through `chain` (resolving levels as needed),
+    /// or through the general path when the coordinates are too large for the masked one or a
+    /// level cannot be addressed by masks.
+    #[inline(always)]
+    fn trilinear_masked<'a>(&'a self, chain: &mut MaskedChain<'a>, l: Lookup) -> [f32; 4] {
+        let general = |l: Lookup| self.trilinear(l.uv, self.lambda(l.dx, l.dy), Wraps::from(Wrap::Repeat));
+        let (u, v) = (l.uv.x, l.uv.y);
+        if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+            return general(l);
+        }
+        let lambda = chain.lambda(l.dx, l.dy);
+        let k = lambda as usize;
+        let t = lambda - k as f32;
+        let top = k + usize::from(t > 0.0);
+        if top >= chain.count && !chain.resolve(self, top) {
+            return general(l);
+        }
+        let ((a, _), (b, _)) = (chain.levels[k], chain.levels[top]);
+        let (near, far) = bilinear_pair(&a, &b, u, v);
+        if t > 0.0 { near + (far - near) * t } else { near }.to_array()
     }
 
     /// One filtered lookup at `uv` for a pixel whose footprint has derivatives `duv_dx`, `duv_dy`
@@ -1323,10 +1483,11 @@ mod tests {
                 Lookup { uv, dx, dy }
             })
             .collect();
+        let soa: Lookups = lookups.iter().copied().collect();
         let mut out = Vec::new();
         for filter in [Filter::Trilinear, Filter::Anisotropic] {
             let sampler = s(filter, Wrap::Repeat);
-            t.sample_many(&sampler, &lookups, &mut out);
+            t.sample_many(&sampler, &soa, &mut out);
             assert_eq!(out.len(), lookups.len());
             for (l, got) in lookups.iter().zip(&out) {
                 let want = t.sample(&sampler, l.uv, l.dx, l.dy);
@@ -1334,6 +1495,67 @@ mod tests {
             }
         }
         assert!(t.built_on_demand(), "minified lookups built the chain");
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_kernels_are_the_scalar_paths_bit_for_bit() {
+        if !avx2::available() {
+            eprintln!("no AVX2 on this CPU: its kernels are never used, nothing to compare");
+            return;
+        }
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        // Trilinear: coordinates up to ±60 repeats with some past the masked range or NaN,
+        // footprints from magnified to 1:1000 with some zero, NaN or infinite; a length that is
+        // not a multiple of eight; an on-demand chain resolved level by level as lookups need it.
+        let specials = [0.0, f32::NAN, f32::INFINITY, -f32::INFINITY, 1e-30, 5e6];
+        let lookups: Lookups = (0..4003)
+            .map(|i| {
+                let mut c = [rnd() * 60.0, rnd() * 60.0, 0.0, 0.0, 0.0, 0.0];
+                let scale = 10f32.powf(rnd() * 3.0 - 1.0) / 64.0;
+                for d in &mut c[2..] {
+                    *d = rnd() * scale;
+                }
+                if i % 37 == 0 {
+                    c[(i / 37) % 6] = specials[(i / 7) % specials.len()];
+                }
+                Lookup { uv: Vec2::new(c[0], c[1]), dx: Vec2::new(c[2], c[3]), dy: Vec2::new(c[4], c[5]) }
+            })
+            .collect();
+        for n in [64, 256] {
+            let base = checker(n, 4).levels.swap_remove(0);
+            let mut t = Texture::from_level(base);
+            t.mips_on_demand();
+            let mut chain = MaskedChain::new(&t).expect("a power of two");
+            let want: Vec<[f32; 4]> = lookups.iter().map(|l| t.trilinear_masked(&mut chain, l)).collect();
+            let mut chain = MaskedChain::new(&t).expect("a power of two");
+            let mut got = vec![[9.0; 4]];
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { avx2::trilinear_many(&t, &mut chain, &lookups, &mut got) };
+            assert_eq!(got.len(), lookups.len() + 1, "appended");
+            for (k, (g, w)) in got[1..].iter().zip(&want).enumerate() {
+                assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}: lookup {k} {:?}", lookups.get(k));
+            }
+        }
+        // Projection: rows towards and across the horizon, with and without derivatives.
+        for case in 0..400 {
+            let mut v = |s: f64| DVec3::new(rnd() as f64 * s, rnd() as f64 * s, rnd() as f64 * s);
+            let row = ProjectiveRow { at: v(10.0), step: v(0.3), dx: v(0.3), dy: v(0.3) };
+            let n = 1 + case % 70;
+            let (mut a, mut b) = (Lookups::default(), Lookups::default());
+            let ok = a.project_with(&row, n, case % 3 != 0);
+            // SAFETY: the CPU has AVX2 (checked above).
+            assert_eq!(unsafe { avx2::project(&mut b, &row, n, case % 3 != 0) }, ok);
+            if ok {
+                let bits =
+                    |l: &Lookups| l.columns().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+                assert_eq!(bits(&a), bits(&b), "row {case}");
+            }
+        }
     }
 
     fn checker(n: u32, c: u32) -> Texture {

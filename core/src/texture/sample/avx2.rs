@@ -1,0 +1,281 @@
+//! AVX2 batch kernels: eight lookups per step, the same arithmetic as the scalar paths.
+//!
+//! [`trilinear_many`] computes, for eight lookups at once, what [`Texture::trilinear_masked`]
+//! computes for one: the level of detail, the two levels, and in each the four texel indices and
+//! the two bilinear weights. The texels are then read and blended lookup by lookup, both levels
+//! in one 256-bit register. Every step is the scalar step on eight lanes (IEEE adds,
+//! multiplies, square roots and conversions, no fused multiply-add, no approximate reciprocal),
+//! so the results are the scalar ones bit for bit; the tests check it. A group of eight with a
+//! coordinate the masked path cannot take, or that needs a level that cannot be resolved, goes
+//! through the scalar path lookup by lookup.
+//!
+//! Used only when the CPU reports AVX2 at run time ([`available`]).
+
+use std::arch::x86_64::*;
+
+use super::{Lookups, MAGIC, MaskedChain, ProjectiveRow, Texture};
+
+/// Whether this CPU runs the kernels of this module.
+#[inline]
+pub(super) fn available() -> bool {
+    std::is_x86_feature_detected!("avx2")
+}
+
+/// Per level, as eight-lane tables for `_mm256_permutevar8x32`: levels 0–7 in `lo`, 8–15 in `hi`.
+struct Table {
+    lo: __m256,
+    hi: __m256,
+}
+
+impl Table {
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn new(values: &[f32; MaskedChain::MAX_LEVELS]) -> Self {
+        // SAFETY: reads 8 + 8 floats of a 16-float array.
+        unsafe { Table { lo: _mm256_loadu_ps(values.as_ptr()), hi: _mm256_loadu_ps(values.as_ptr().add(8)) } }
+    }
+
+    /// The entry of each lane's level `k` (0 to 15).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn at(&self, k: __m256i) -> __m256 {
+        let high = _mm256_castsi256_ps(_mm256_cmpgt_epi32(k, _mm256_set1_epi32(7)));
+        _mm256_blendv_ps(_mm256_permutevar8x32_ps(self.lo, k), _mm256_permutevar8x32_ps(self.hi, k), high)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn at_i(&self, k: __m256i) -> __m256i {
+        _mm256_castps_si256(self.at(k))
+    }
+}
+
+/// The level tables of a chain's resolved levels: sizes, masks and row shifts, and where each
+/// level's texels start.
+struct Levels {
+    w: Table,
+    h: Table,
+    mw: Table,
+    mh: Table,
+    shift: Table,
+    base: [*const u8; MaskedChain::MAX_LEVELS],
+}
+
+impl Levels {
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn new(chain: &MaskedChain<'_>) -> Self {
+        let mut t = [[0f32; MaskedChain::MAX_LEVELS]; 5];
+        let mut base = [chain.levels[0].0.texels.as_ptr().cast::<u8>(); MaskedChain::MAX_LEVELS];
+        for (k, (l, _)) in chain.levels.iter().enumerate().take(chain.count) {
+            base[k] = l.texels.as_ptr().cast();
+            t[0][k] = l.size.x;
+            t[1][k] = l.size.y;
+            t[2][k] = f32::from_bits(l.mask[0] as u32);
+            t[3][k] = f32::from_bits(l.mask[1] as u32);
+            t[4][k] = f32::from_bits(l.shift);
+        }
+        Levels {
+            w: Table::new(&t[0]),
+            h: Table::new(&t[1]),
+            mw: Table::new(&t[2]),
+            mh: Table::new(&t[3]),
+            shift: Table::new(&t[4]),
+            base,
+        }
+    }
+}
+
+/// ⌊x⌋ per lane for |x| < 2²², as `floor_small`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn floor(x: __m256) -> __m256 {
+    let m = _mm256_set1_ps(MAGIC);
+    let r = _mm256_sub_ps(_mm256_add_ps(x, m), m);
+    _mm256_sub_ps(r, _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(r, x), _mm256_set1_ps(1.0)))
+}
+
+/// One level's part of eight bilinear lookups: the texels' byte offsets in their level
+/// (top-left, top-right, bottom-left, bottom-right) and the weights along x and y.
+struct Corners {
+    index: [[u32; 8]; 4],
+    ax: [f32; 8],
+    ay: [f32; 8],
+}
+
+/// [`super::MaskedLevel::bilinear`]'s addressing in the levels `k` of the lanes, for the
+/// coordinates' fractions `fu`, `fv` (`u − ⌊u⌋`).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn corners(levels: &Levels, k: __m256i, fu: __m256, fv: __m256, out: &mut Corners) {
+    // SAFETY: the stores write eight lanes into arrays of eight.
+    unsafe {
+        let half = _mm256_set1_ps(0.5);
+        let x = _mm256_sub_ps(_mm256_mul_ps(fu, levels.w.at(k)), half);
+        let y = _mm256_sub_ps(_mm256_mul_ps(fv, levels.h.at(k)), half);
+        let (fx, fy) = (floor(x), floor(y));
+        _mm256_storeu_ps(out.ax.as_mut_ptr(), _mm256_sub_ps(x, fx));
+        _mm256_storeu_ps(out.ay.as_mut_ptr(), _mm256_sub_ps(y, fy));
+        // Whole values in [−1, 2²²): the conversion is exact.
+        let (ix, iy) = (_mm256_cvttps_epi32(fx), _mm256_cvttps_epi32(fy));
+        let one = _mm256_set1_epi32(1);
+        let (mw, mh, shift) = (levels.mw.at_i(k), levels.mh.at_i(k), levels.shift.at_i(k));
+        let c0 = _mm256_and_si256(ix, mw);
+        let c1 = _mm256_and_si256(_mm256_add_epi32(ix, one), mw);
+        let r0 = _mm256_sllv_epi32(_mm256_and_si256(iy, mh), shift);
+        let r1 = _mm256_sllv_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), mh), shift);
+        // Byte offsets: the caller checked that level 0's bytes fit in 32 bits.
+        let store = |i: &mut [u32; 8], v: __m256i| {
+            _mm256_storeu_si256(i.as_mut_ptr().cast(), _mm256_slli_epi32::<4>(v))
+        };
+        store(&mut out.index[0], _mm256_add_epi32(r0, c0));
+        store(&mut out.index[1], _mm256_add_epi32(r0, c1));
+        store(&mut out.index[2], _mm256_add_epi32(r1, c0));
+        store(&mut out.index[3], _mm256_add_epi32(r1, c1));
+    }
+}
+
+/// [`Texture::trilinear_many`] through `chain` (repeat on both axes, levels addressed by
+/// masks), eight lookups at a time; into `out` (appended).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn trilinear_many<'a>(
+    t: &'a Texture,
+    chain: &mut MaskedChain<'a>,
+    lookups: &Lookups,
+    out: &mut Vec<[f32; 4]>,
+) {
+    let n = lookups.len();
+    let start = out.len();
+    out.resize(start + n, [0.0; 4]);
+    let dst = &mut out[start..];
+    let [u, v, dudx, dvdx, dudy, dvdy] = lookups.columns();
+    let mut levels = Levels::new(chain);
+    let mut resolved = chain.count;
+    let (mut near, mut far) = (
+        Corners { index: [[0; 8]; 4], ax: [0.0; 8], ay: [0.0; 8] },
+        Corners { index: [[0; 8]; 4], ax: [0.0; 8], ay: [0.0; 8] },
+    );
+    let (mut ks, mut tops, mut ts) = ([0u32; 8], [0u32; 8], [0f32; 8]);
+    // Byte offsets into level 0 (the largest) must fit in 32 bits, else lookup by lookup.
+    let full = if chain.levels[0].0.texels.len() < 1 << 28 { n / 8 * 8 } else { 0 };
+    let mut i = 0;
+    while i < full {
+        // SAFETY: `i + 8 ≤ n`, the length of every column; AVX2 is enabled.
+        let fast = unsafe {
+            let load = |c: &[f32]| _mm256_loadu_ps(c.as_ptr().add(i));
+            let (uu, vv) = (load(u), load(v));
+            // |u|, |v| < 2²² (false for NaN): else the scalar path for these eight.
+            let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+            let limit = _mm256_set1_ps(4_194_304.0);
+            let ok = _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(uu, abs), limit),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(vv, abs), limit),
+            );
+            if _mm256_movemask_ps(ok) == 0xff {
+                // λ as `MaskedChain::lambda`: squared lengths in level-0 texels.
+                let (sw, sh) = (_mm256_set1_ps(chain.size.x), _mm256_set1_ps(chain.size.y));
+                let len2 = |a: __m256, b: __m256| {
+                    let (a, b) = (_mm256_mul_ps(a, sw), _mm256_mul_ps(b, sh));
+                    _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b))
+                };
+                let (x, y) = (len2(load(dudx), load(dvdx)), len2(load(dudy), load(dvdy)));
+                // f32::max: the other operand where one is NaN; then NaN (both) → 0.
+                let m = _mm256_max_ps(y, x);
+                let m = _mm256_blendv_ps(m, y, _mm256_cmp_ps::<_CMP_UNORD_Q>(x, x));
+                let rho = _mm256_sqrt_ps(_mm256_max_ps(m, _mm256_setzero_ps()));
+                // `texture_unit_log2`: exponent plus mantissa fraction. Zero and subnormal ρ
+                // give about −127, ∞ gives 128; the clamp below makes them 0 and the last level.
+                let bits = _mm256_castps_si256(rho);
+                let e = _mm256_sub_epi32(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(127));
+                let mant = _mm256_castsi256_ps(_mm256_or_si256(
+                    _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
+                    _mm256_set1_epi32(0x3f80_0000),
+                ));
+                let l = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(mant, _mm256_set1_ps(1.0)));
+                let last = _mm256_set1_ps(chain.last as f32);
+                let lambda = _mm256_and_ps(
+                    _mm256_min_ps(l, last),
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()),
+                );
+                let k = _mm256_cvttps_epi32(lambda);
+                let frac = _mm256_sub_ps(lambda, _mm256_cvtepi32_ps(k));
+                let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(frac, _mm256_setzero_ps()));
+                let top = _mm256_sub_epi32(k, up);
+                _mm256_storeu_si256(tops.as_mut_ptr().cast(), top);
+                let highest = tops.iter().copied().max().unwrap_or(0) as usize;
+                if highest >= resolved && !(chain.resolve(t, highest)) {
+                    false
+                } else {
+                    if chain.count != resolved {
+                        resolved = chain.count;
+                        levels = Levels::new(chain);
+                    }
+                    _mm256_storeu_si256(ks.as_mut_ptr().cast(), k);
+                    _mm256_storeu_ps(ts.as_mut_ptr(), frac);
+                    let fu = _mm256_sub_ps(uu, floor(uu));
+                    let fv = _mm256_sub_ps(vv, floor(vv));
+                    corners(&levels, k, fu, fv, &mut near);
+                    corners(&levels, top, fu, fv, &mut far);
+                    true
+                }
+            } else {
+                false
+            }
+        };
+        if fast {
+            for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
+                let (a, b) = (levels.base[ks[j] as usize & 15], levels.base[tops[j] as usize & 15]);
+                // SAFETY: every offset is 16·(`row·w + col`) in its level with `col ≤ w − 1` and
+                // `row ≤ h − 1` (masks), so below `w·h` texels, which `MaskedLevel::new` checked
+                // is the level's texel count; both levels are resolved (`top ≤ highest < count`,
+                // `k ≤ top`), so their bases are theirs.
+                unsafe {
+                    let texel = |c: usize| {
+                        let (p, q) = (a.add(near.index[c][j] as usize), b.add(far.index[c][j] as usize));
+                        _mm256_loadu2_m128(q.cast(), p.cast())
+                    };
+                    let pair = |x: &[f32; 8], y: &[f32; 8]| {
+                        _mm256_set_m128(_mm_broadcast_ss(&y[j]), _mm_broadcast_ss(&x[j]))
+                    };
+                    let (ax, ay) = (pair(&near.ax, &far.ax), pair(&near.ay, &far.ay));
+                    let (p, q) = (texel(0), texel(1));
+                    let top = _mm256_add_ps(p, _mm256_mul_ps(_mm256_sub_ps(q, p), ax));
+                    let (r, s) = (texel(2), texel(3));
+                    let bottom = _mm256_add_ps(r, _mm256_mul_ps(_mm256_sub_ps(s, r), ax));
+                    let both = _mm256_add_ps(top, _mm256_mul_ps(_mm256_sub_ps(bottom, top), ay));
+                    let (lo, hi) = (_mm256_castps256_ps128(both), _mm256_extractf128_ps::<1>(both));
+                    let c = if ts[j] > 0.0 {
+                        _mm_add_ps(lo, _mm_mul_ps(_mm_sub_ps(hi, lo), _mm_set1_ps(ts[j])))
+                    } else {
+                        lo
+                    };
+                    _mm_storeu_ps(o.as_mut_ptr(), c);
+                }
+            }
+        } else {
+            for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
+                *o = t.trilinear_masked(chain, lookups.get(i + j));
+            }
+            if chain.count != resolved {
+                resolved = chain.count;
+                levels = Levels::new(chain);
+            }
+        }
+        i += 8;
+    }
+    for (j, o) in dst.iter_mut().enumerate().skip(full) {
+        *o = t.trilinear_masked(chain, lookups.get(j));
+    }
+}
+
+/// [`Lookups::project`] compiled for AVX2 (the same operations, on vectors).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn project(out: &mut Lookups, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
+    out.project_with(row, n, derivatives)
+}
