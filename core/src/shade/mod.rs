@@ -113,6 +113,8 @@ pub struct TileOut<'a> {
 pub struct ShadeScratch {
     slot: Vec<u32>,
     ids: Vec<u32>,
+    /// Per row of the tile, whether one id covers all of it.
+    uniform: Vec<bool>,
     setups: Vec<(u32, [u32; 3], TriSetup)>,
     tris: Vec<(u32, [u32; 3])>,
     clips: Vec<[Vec4; 3]>,
@@ -148,25 +150,39 @@ impl<'a> ShadeContext<'a> {
             return;
         }
         // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
-        let ShadeScratch { slot, ids, setups, tris, clips, planes, lookups, texels } = scratch;
+        let ShadeScratch { slot, ids, uniform, setups, tris, clips, planes, lookups, texels } = scratch;
         slot.clear();
         ids.clear();
+        uniform.clear();
         // A run continues to the right, or straight down from the row above.
         let mut last = EMPTY;
-        for (k, &id) in vis.ids.iter().enumerate() {
-            let s = if id == EMPTY {
-                u32::MAX
-            } else if id == last {
-                ids.len() as u32 - 1
-            } else if k >= w && vis.ids[k - w] == id {
-                last = EMPTY;
-                slot[k - w]
-            } else {
-                ids.push(id);
-                last = id;
-                ids.len() as u32 - 1
-            };
-            slot.push(s);
+        for (j, line) in vis.ids.chunks_exact(w).enumerate() {
+            // A row of one id (inside a large triangle, or empty) continuing the run it starts
+            // with is one slot throughout: found with a test that compiles to vectors.
+            let id0 = line[0];
+            let one = line.iter().fold(0, |acc, &x| acc | (x ^ id0)) == 0;
+            uniform.push(one);
+            if one && (id0 == EMPTY || id0 == last) {
+                let s = if id0 == EMPTY { u32::MAX } else { ids.len() as u32 - 1 };
+                slot.extend(std::iter::repeat_n(s, w));
+                continue;
+            }
+            for (i, &id) in line.iter().enumerate() {
+                let k = j * w + i;
+                let s = if id == EMPTY {
+                    u32::MAX
+                } else if id == last {
+                    ids.len() as u32 - 1
+                } else if k >= w && vis.ids[k - w] == id {
+                    last = EMPTY;
+                    slot[k - w]
+                } else {
+                    ids.push(id);
+                    last = id;
+                    ids.len() as u32 - 1
+                };
+                slot.push(s);
+            }
         }
         // 2. One setup per run. Gathering the indices, then the vertices, then setting up, each
         // in a loop of its own, keeps the (cache-missing) loads independent of the setups' long
@@ -217,7 +233,11 @@ impl<'a> ShadeContext<'a> {
             let mut i0 = 0usize;
             while i0 < w {
                 let run = line[i0];
-                let len = line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0);
+                let len = if uniform[j as usize] {
+                    w
+                } else {
+                    line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0)
+                };
                 let (i1, span) = (i0 + len, i0..i0 + len);
                 i0 = i1;
                 let Some((sk, idx, setup)) = setups.get(run as usize) else {

@@ -218,7 +218,9 @@ pub(super) unsafe fn trilinear_many<'a>(
                     let fu = _mm256_sub_ps(uu, floor(uu));
                     let fv = _mm256_sub_ps(vv, floor(vv));
                     corners(&levels, k, fu, fv, &mut near);
-                    corners(&levels, top, fu, fv, &mut far);
+                    if _mm256_movemask_ps(_mm256_castsi256_ps(up)) != 0 {
+                        corners(&levels, top, fu, fv, &mut far);
+                    }
                     true
                 }
             } else {
@@ -227,6 +229,24 @@ pub(super) unsafe fn trilinear_many<'a>(
         };
         if fast {
             for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
+                if ts[j] <= 0.0 {
+                    // One level (magnified, or λ whole): its bilinear lookup alone.
+                    let a = levels.base[ks[j] as usize & 15];
+                    // SAFETY: as below, for level `k`.
+                    unsafe {
+                        let texel = |c: usize| _mm_loadu_ps(a.add(near.index[c][j] as usize).cast());
+                        let (ax, ay) = (_mm_broadcast_ss(&near.ax[j]), _mm_broadcast_ss(&near.ay[j]));
+                        let (p, q) = (texel(0), texel(1));
+                        let top = _mm_add_ps(p, _mm_mul_ps(_mm_sub_ps(q, p), ax));
+                        let (r, s) = (texel(2), texel(3));
+                        let bottom = _mm_add_ps(r, _mm_mul_ps(_mm_sub_ps(s, r), ax));
+                        _mm_storeu_ps(
+                            o.as_mut_ptr(),
+                            _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bottom, top), ay)),
+                        );
+                    }
+                    continue;
+                }
                 let (a, b) = (levels.base[ks[j] as usize & 15], levels.base[tops[j] as usize & 15]);
                 // SAFETY: every offset is 16·(`row·w + col`) in its level with `col ≤ w − 1` and
                 // `row ≤ h − 1` (masks), so below `w·h` texels, which `MaskedLevel::new` checked
@@ -247,11 +267,7 @@ pub(super) unsafe fn trilinear_many<'a>(
                     let bottom = _mm256_add_ps(r, _mm256_mul_ps(_mm256_sub_ps(s, r), ax));
                     let both = _mm256_add_ps(top, _mm256_mul_ps(_mm256_sub_ps(bottom, top), ay));
                     let (lo, hi) = (_mm256_castps256_ps128(both), _mm256_extractf128_ps::<1>(both));
-                    let c = if ts[j] > 0.0 {
-                        _mm_add_ps(lo, _mm_mul_ps(_mm_sub_ps(hi, lo), _mm_set1_ps(ts[j])))
-                    } else {
-                        lo
-                    };
+                    let c = _mm_add_ps(lo, _mm_mul_ps(_mm_sub_ps(hi, lo), _mm_set1_ps(ts[j])));
                     _mm_storeu_ps(o.as_mut_ptr(), c);
                 }
             }
