@@ -1003,33 +1003,44 @@ impl Texture {
     /// power of two and the probes' boxes fit in 2 × 2 texels (the same arithmetic, so the same
     /// values), else lookup by lookup.
     fn anisotropic_many(&self, lookups: &Lookups, max_probes: u32, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
-        let general = |l: &Lookup| self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, wraps, true);
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
-            out.extend(lookups.iter().map(|l| general(&l)));
+            out.extend(
+                lookups.iter().map(|l| self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, wraps, true)),
+            );
             return;
         };
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            unsafe { avx2::anisotropic_many(self, &mut chain, lookups, max_probes, out) };
+            return;
+        }
         out.reserve(lookups.len());
-        for l in lookups.iter() {
-            let l = &l;
-            let mut fast = || {
-                if !(l.uv.x.abs() < 4_194_304.0 && l.uv.y.abs() < 4_194_304.0) {
-                    return None;
-                }
-                let Shape::Ellipse(f) = footprint(l.dx, l.dy, chain.size, max_probes) else { return None };
-                let k = ceil_log2(f.ext.x.max(f.ext.y)).min(chain.last);
-                if k >= chain.count && !chain.resolve(self, k) {
-                    return None;
-                }
-                let (level, scale) = chain.levels[k];
-                let probe = ProbeBox::new(f.ext * scale, scale);
-                probe.small().then(|| probes_2x2_masked(level, &probe, l.uv, f.axis, f.n, 1.0 / f.n as f32))
-            };
-            out.push(match fast() {
-                Some(c) => c.to_array(),
-                None => general(l),
-            });
+        out.extend(lookups.iter().map(|l| self.anisotropic_masked(&mut chain, l, max_probes)));
+    }
+
+    /// One lookup of [`Texture::anisotropic_many`] through `chain` (`max_probes` in `1..=16`):
+    /// the masked 2 × 2 probes where they apply, else the general path.
+    #[inline(always)]
+    fn anisotropic_masked<'a>(&'a self, chain: &mut MaskedChain<'a>, l: Lookup, max_probes: u32) -> [f32; 4] {
+        let mut fast = || {
+            if !(l.uv.x.abs() < 4_194_304.0 && l.uv.y.abs() < 4_194_304.0) {
+                return None;
+            }
+            let Shape::Ellipse(f) = footprint(l.dx, l.dy, chain.size, max_probes) else { return None };
+            let k = ceil_log2(f.ext.x.max(f.ext.y)).min(chain.last);
+            if k >= chain.count && !chain.resolve(self, k) {
+                return None;
+            }
+            let (level, scale) = chain.levels[k];
+            let probe = ProbeBox::new(f.ext * scale, scale);
+            probe.small().then(|| probes_2x2_masked(level, &probe, l.uv, f.axis, f.n, 1.0 / f.n as f32))
+        };
+        match fast() {
+            Some(c) => c.to_array(),
+            None => self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, Wraps::from(Wrap::Repeat), true),
         }
     }
 
@@ -1539,6 +1550,20 @@ mod tests {
             assert_eq!(got.len(), lookups.len() + 1, "appended");
             for (k, (g, w)) in got[1..].iter().zip(&want).enumerate() {
                 assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}: lookup {k} {:?}", lookups.get(k));
+            }
+            for max_probes in [1, 4, 16] {
+                let mut chain = MaskedChain::new(&t).expect("a power of two");
+                let want: Vec<[f32; 4]> =
+                    lookups.iter().map(|l| t.anisotropic_masked(&mut chain, l, max_probes)).collect();
+                let mut chain = MaskedChain::new(&t).expect("a power of two");
+                let mut got = vec![[9.0; 4]];
+                // SAFETY: the CPU has AVX2 (checked above).
+                unsafe { avx2::anisotropic_many(&t, &mut chain, &lookups, max_probes, &mut got) };
+                assert_eq!(got.len(), lookups.len() + 1, "appended");
+                for (k, (g, w)) in got[1..].iter().zip(&want).enumerate() {
+                    let l = lookups.get(k);
+                    assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}, {max_probes}: {k} {l:?}");
+                }
             }
         }
         // Projection: rows towards and across the horizon, with and without derivatives.
