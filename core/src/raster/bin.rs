@@ -12,9 +12,9 @@
 use rayon::prelude::*;
 
 use super::clip::clip_triangle;
-use super::setup::{SetUp, Tri, setup};
+use super::setup::{Keep, Tri, setup_into};
 use super::vertex::to_window;
-use super::{Draw, RasterStats, TileRect, Viewport};
+use super::{Cull, Draw, RasterStats, TileRect, Viewport};
 use crate::cancel::Cancel;
 use crate::error::Result;
 
@@ -43,19 +43,24 @@ pub struct Bins {
     pub stats: RasterStats,
 }
 
-/// Exact `x / d` for `x < 2^16`, `d ≤ 2^10`, by multiplication.
+/// Exact `x / d` for `x < 2^16`, `d ≤ 2^10`, by multiplication; by a shift when `S` is not
+/// zero (then `d` must be `2^S`).
 #[derive(Clone, Copy)]
-struct Divider(u64);
+struct Divider<const S: u32>(u64);
 
-impl Divider {
+impl<const S: u32> Divider<S> {
     fn new(d: u32) -> Self {
+        debug_assert!(S == 0 || d == 1 << S);
         Divider((1u64 << 32).div_ceil(d as u64))
     }
     #[inline(always)]
     fn div(self, x: u32) -> u32 {
-        ((x as u64 * self.0) >> 32) as u32
+        if S != 0 { x >> S } else { ((x as u64 * self.0) >> 32) as u32 }
     }
 }
+
+/// The tile side whose division is a shift in the hot loop (the layers' tile).
+const TILE_64: u32 = 64;
 
 /// Sets up and bins every triangle of `draws`.
 pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Result<Bins> {
@@ -69,14 +74,19 @@ pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Resu
             work.push((d, first, (first + CHUNK).min(n)));
         }
     }
-    let grid = Grid { tiles_x, tiles: (tiles_x * tiles_y) as usize, div: Divider::new(tile) };
+    let grid = Grid { tiles_x, tiles: (tiles_x * tiles_y) as usize, div: Divider::<0>::new(tile) };
+    let grid64 = Grid { tiles_x, tiles: (tiles_x * tiles_y) as usize, div: Divider::<6>::new(TILE_64) };
     let chunks: Vec<Option<Chunk>> = work
         .par_iter()
         .map(|&(d, first, end)| {
             if cancel.reason().is_some() {
                 return None;
             }
-            Some(bin_chunk(&draws[d], first, end, vp, grid))
+            Some(if tile == TILE_64 {
+                bin_chunk(&draws[d], first, end, vp, grid64)
+            } else {
+                bin_chunk(&draws[d], first, end, vp, grid)
+            })
         })
         .collect();
     cancel.check()?;
@@ -91,10 +101,10 @@ pub fn bin(draws: &[Draw<'_>], vp: Viewport, tile: u32, cancel: &Cancel) -> Resu
 }
 
 #[derive(Clone, Copy)]
-struct Grid {
+struct Grid<const S: u32> {
     tiles_x: u32,
     tiles: usize,
-    div: Divider,
+    div: Divider<S>,
 }
 
 /// Where a kept triangle goes: its tile, or [`MANY`] when it touches several.
@@ -102,7 +112,7 @@ type Home = u32;
 /// The [`Home`] of a triangle touching more than one tile (found again from its box).
 const MANY: Home = u32::MAX;
 
-impl Grid {
+impl<const S: u32> Grid<S> {
     /// The tile of an inclusive sample box within one tile, else [`MANY`].
     #[inline(always)]
     fn home(&self, b: [u32; 4]) -> Home {
@@ -124,62 +134,115 @@ impl Grid {
     }
 }
 
-/// Keeps a set-up triangle: counts it (and, if it covers something, each tile it touches) and
-/// appends it to the chunk's triangles, with its home tile.
-#[inline(always)]
-fn keep(
-    s: Option<SetUp>,
-    grid: Grid,
-    tris: &mut Vec<Tri>,
-    homes: &mut Vec<Home>,
-    count: &mut [usize],
-    stats: &mut RasterStats,
-) {
-    match s {
-        None => {}
-        Some(SetUp::Empty) => stats.triangles_rasterized += 1,
-        Some(SetUp::Tri(tri, b)) => {
-            stats.triangles_rasterized += 1;
-            let home = grid.home(b);
-            if home != MANY {
-                count[home as usize + 1] += 1;
-            } else {
-                grid.for_each(b, |t| count[t + 1] += 1);
-            }
-            tris.push(tri);
-            homes.push(home);
+/// A chunk being binned: its set-up triangles with their home tiles, the per-tile counts and
+/// the counters. Keeping a triangle counts it (and, if it covers something, each tile it
+/// touches) and appends it with its home tile.
+struct Sink<const S: u32> {
+    grid: Grid<S>,
+    tris: Vec<Tri>,
+    homes: Vec<Home>,
+    /// `count[t + 1]` counts tile t's triangles; the prefix sum turns it into `start`.
+    count: Vec<usize>,
+    stats: RasterStats,
+}
+
+impl<const S: u32> Keep for Sink<S> {
+    #[inline(always)]
+    fn tri(&mut self, tri: Tri, b: [u32; 4]) {
+        self.stats.triangles_rasterized += 1;
+        let home = self.grid.home(b);
+        if home != MANY {
+            self.count[home as usize + 1] += 1;
+        } else {
+            let count = &mut self.count;
+            self.grid.for_each(b, |t| count[t + 1] += 1);
         }
+        self.tris.push(tri);
+        self.homes.push(home);
+    }
+
+    #[inline(always)]
+    fn empty(&mut self) {
+        self.stats.triangles_rasterized += 1;
+    }
+}
+
+/// Clips a triangle with a vertex outside some plane (outcodes OR-ed in `any`) and keeps its
+/// pieces.
+#[cold]
+#[inline(never)]
+fn clipped<const S: u32>(
+    draw: &Draw<'_>,
+    [a, b, c]: [usize; 3],
+    any: u8,
+    id: u32,
+    vp: Viewport,
+    sink: &mut Sink<S>,
+) {
+    sink.stats.triangles_clipped += 1;
+    let poly = clip_triangle([draw.clip[a], draw.clip[b], draw.clip[c]], any);
+    if poly.len < 3 {
+        return;
+    }
+    let p0 = to_window(poly.v[0], vp);
+    for k in 1..poly.len - 1 {
+        let (p1, p2) = (to_window(poly.v[k], vp), to_window(poly.v[k + 1], vp));
+        setup_into(&p0, &p1, &p2, draw.cull, id, vp, sink);
     }
 }
 
 /// Sets up and bins triangles `first..end` of `draw`.
-fn bin_chunk(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid) -> Chunk {
-    let mut tris = Vec::with_capacity(end - first);
-    let mut homes: Vec<Home> = Vec::with_capacity(end - first);
-    // `count[t + 1]` counts tile t's triangles; the prefix sum turns it into `start`.
-    let mut count = vec![0usize; grid.tiles + 1];
-    let mut stats = RasterStats { triangles_in: (end - first) as u64, ..Default::default() };
+fn bin_chunk<const S: u32>(draw: &Draw<'_>, first: usize, end: usize, vp: Viewport, grid: Grid<S>) -> Chunk {
+    // One copy of the loop per culling mode, so that the hot loop tests a constant.
+    match draw.cull {
+        Cull::None => bin_chunk_with::<CULL_NONE, S>(draw, first, end, vp, grid),
+        Cull::Back => bin_chunk_with::<CULL_BACK, S>(draw, first, end, vp, grid),
+        Cull::Front => bin_chunk_with::<CULL_FRONT, S>(draw, first, end, vp, grid),
+    }
+}
+
+const CULL_NONE: u8 = 0;
+const CULL_BACK: u8 = 1;
+const CULL_FRONT: u8 = 2;
+
+#[inline(always)]
+const fn cull_of(c: u8) -> Cull {
+    match c {
+        CULL_BACK => Cull::Back,
+        CULL_FRONT => Cull::Front,
+        _ => Cull::None,
+    }
+}
+
+/// [`bin_chunk`] with the culling mode `C` (a `CULL_*`).
+fn bin_chunk_with<const C: u8, const S: u32>(
+    draw: &Draw<'_>,
+    first: usize,
+    end: usize,
+    vp: Viewport,
+    grid: Grid<S>,
+) -> Chunk {
+    let cull = cull_of(C);
+    let mut sink = Sink {
+        grid,
+        tris: Vec::with_capacity(end - first),
+        homes: Vec::with_capacity(end - first),
+        count: vec![0usize; grid.tiles + 1],
+        stats: RasterStats { triangles_in: (end - first) as u64, ..Default::default() },
+    };
     for (t, idx) in draw.indices[3 * first..3 * end].chunks_exact(3).enumerate() {
         let t = first + t;
         let (a, b, c) = (idx[0] as usize, idx[1] as usize, idx[2] as usize);
-        let s = [draw.screen[a], draw.screen[b], draw.screen[c]];
-        let any = s[0].out | s[1].out | s[2].out;
+        let (p, q, r) = (&draw.screen[a], &draw.screen[b], &draw.screen[c]);
+        let any = p.out | q.out | r.out;
         let id = draw.first_id + t as u32;
         if any == 0 {
-            keep(setup(s, draw.cull, id, vp), grid, &mut tris, &mut homes, &mut count, &mut stats);
-        } else if s[0].out & s[1].out & s[2].out == 0 {
-            stats.triangles_clipped += 1;
-            let poly = clip_triangle([draw.clip[a], draw.clip[b], draw.clip[c]], any);
-            if poly.len < 3 {
-                continue;
-            }
-            let p0 = to_window(poly.v[0], vp);
-            for k in 1..poly.len - 1 {
-                let piece = [p0, to_window(poly.v[k], vp), to_window(poly.v[k + 1], vp)];
-                keep(setup(piece, draw.cull, id, vp), grid, &mut tris, &mut homes, &mut count, &mut stats);
-            }
+            setup_into(p, q, r, cull, id, vp, &mut sink);
+        } else if p.out & q.out & r.out == 0 {
+            clipped(draw, [a, b, c], any, id, vp, &mut sink);
         }
     }
+    let Sink { tris, homes, mut count, stats, .. } = sink;
     for t in 0..grid.tiles {
         count[t + 1] += count[t];
     }

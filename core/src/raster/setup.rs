@@ -79,14 +79,6 @@ fn top_left(dx: i64, dy: i64) -> i64 {
     (dy < 0 || (dy == 0 && dx > 0)) as i64
 }
 
-/// Doubled signed area in y-down window space. GL's counter-clockwise (y up) front faces have
-/// negative area here.
-#[inline(always)]
-fn area2(v: &[ScreenVertex; 3]) -> i64 {
-    let (x0, y0) = (v[0].x as i64, v[0].y as i64);
-    (v[1].x as i64 - x0) * (v[2].y as i64 - y0) - (v[1].y as i64 - y0) * (v[2].x as i64 - x0)
-}
-
 /// The inclusive range of sample centres in `[lo, hi]` (fixed point), clamped to `[0, max]`.
 #[inline(always)]
 fn sample_range(lo: i32, hi: i32, max: u32) -> (i64, i64) {
@@ -135,41 +127,54 @@ fn inside(e: [i32; 3]) -> u64 {
     (!(e[0] | e[1] | e[2]) as u32 >> 31) as u64
 }
 
+/// `(e0 | e1 | e2) >> 31`: 1 when some edge function is negative (the sample is not covered).
+#[inline(always)]
+fn outside(e: [i32; 3]) -> u32 {
+    (e[0] | e[1] | e[2]) as u32 >> 31
+}
+
 #[inline(always)]
 fn add3(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// The coverage mask (see [`Small::mask`]) of the small triangle `(x, y)` over the sample box
-/// `b` (inclusive, at most 8 × 8, inside the viewport): the per-tile walk's edge tests, once.
+/// The coverage mask (see [`Small::mask`]) of a small triangle over the sample box `b`
+/// (inclusive, at most 8 × 8, inside the viewport): the per-tile walk's edge tests, once. The
+/// triangle is given by vertex 0 relative to the centre of the box's first sample, `p0`, and
+/// vertices 1 and 2 relative to vertex 0, `e1` and `e2` (24.8 fixed point), with its doubled
+/// area `area = e1 × e2 > 0`.
 ///
-/// Coordinates are taken relative to the centre of the box's first sample; they are then
-/// below 2^12 in magnitude, so the edge functions (the same integers as [`edges_at`]'s) and
-/// their steps over the box fit in `i32`. A sample outside the triangle's vertex bounding box
-/// is outside the triangle, so some edge function is negative there: evaluating a 2 × 2
-/// block, or rows of 4, for a smaller box sets no extra bit, as long as they stay in the
-/// viewport.
+/// Relative to the centre of the box's first sample, vertices are below 2^12 in magnitude, so
+/// the edge functions (the same integers as [`edges_at`]'s) and their steps over the box fit
+/// in `i32`. A sample outside the triangle's vertex bounding box is outside the triangle, so
+/// some edge function is negative there: evaluating a 2 × 2 block, or rows of 4, for a smaller
+/// box sets no extra bit, as long as they stay in the viewport.
 #[inline(always)]
-fn coverage(x: [i32; 3], y: [i32; 3], b: [i64; 4], vp: Viewport) -> u64 {
-    let (ox, oy) = ((b[0] * ONE + ONE / 2) as i32, (b[1] * ONE + ONE / 2) as i32);
-    let (x, y) = (x.map(|v| v - ox), y.map(|v| v - oy));
-    // Edge a → b at the origin: dx·(0 − ya) − dy·(0 − xa) = xa·yb − xb·ya, biased by the fill
-    // rule. Top-left (dy < 0, or dy = 0 and dx > 0) is `dy·2^14 − dx < 0`, as |dx| < 2^13.
-    let edge = |a: usize, b: usize| {
-        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-        let bias = !(((dy << 14) - dx) >> 31);
-        (x[a] * y[b] - x[b] * y[a] + bias, -dy * ONE as i32, dx * ONE as i32)
-    };
-    let (e1, e2, e0) = (edge(1, 2), edge(2, 0), edge(0, 1));
-    let (e, sx, sy) = ([e1.0, e2.0, e0.0], [e1.1, e2.1, e0.1], [e1.2, e2.2, e0.2]);
-    let (w, h) = ((b[2] - b[0]) as u32 + 1, (b[3] - b[1]) as u32 + 1);
-    if w <= 2 && h <= 2 && b[0] + 1 < vp.width as i64 && b[1] + 1 < vp.height as i64 {
+fn coverage(p0: (i32, i32), e1: (i32, i32), e2: (i32, i32), area: i32, b: [i32; 4], vp: Viewport) -> u64 {
+    // Edge a → b at the origin is dx·(0 − ya) − dy·(0 − xa). For the edges 2 → 0 and 0 → 1
+    // that is e2 × p0 and p0 × e1; the three edge functions sum to the doubled area everywhere,
+    // and their steps to zero.
+    let c20 = e2.0 * p0.1 - p0.0 * e2.1;
+    let c01 = p0.0 * e1.1 - e1.0 * p0.1;
+    let c12 = area - c20 - c01;
+    // Fill rule: an edge that is not top-left (dy < 0, or dy = 0 and dx > 0) loses the samples
+    // on it, so its function is biased by −1. Top-left is `dy·2^14 − dx < 0`, as |dx| < 2^13.
+    let bias = |(dx, dy): (i32, i32)| !(((dy << 14) - dx) >> 31);
+    let e = [c12 + bias((e2.0 - e1.0, e2.1 - e1.1)), c20 + bias((-e2.0, -e2.1)), c01 + bias(e1)];
+    let (sx20, sx01) = (e2.1 * ONE as i32, -e1.1 * ONE as i32);
+    let (sy20, sy01) = (-e2.0 * ONE as i32, e1.0 * ONE as i32);
+    let sx = [-(sx20 + sx01), sx20, sx01];
+    let sy = [-(sy20 + sy01), sy20, sy01];
+    let (cw, ch) = (b[2] - b[0], b[3] - b[1]);
+    if (cw | ch) <= 1 && b[0] < vp.width as i32 - 1 && b[1] < vp.height as i32 - 1 {
         let (e10, e01) = (add3(e, sx), add3(e, sy));
-        return inside(e) | inside(e10) << 1 | inside(e01) << 8 | inside(add3(e01, sx)) << 9;
+        let out = outside(e) | outside(e10) << 1 | outside(e01) << 8 | outside(add3(e01, sx)) << 9;
+        return (out ^ 0x303) as u64;
     }
+    let (w, h) = (cw as u32 + 1, ch as u32 + 1);
     let mut mask = 0u64;
     let mut row = e;
-    if w <= 4 && h <= 4 && b[0] + 3 < vp.width as i64 {
+    if w <= 4 && h <= 4 && b[0] + 3 < vp.width as i32 {
         // Rows of four columns, unrolled (a loop over rows gets vectorized across rows, at a
         // cost far above these few samples).
         let (sx2, sx3) = (add3(sx, sx), add3(add3(sx, sx), sx));
@@ -213,59 +218,169 @@ pub enum SetUp {
     Empty,
 }
 
-/// Sets up a triangle from its window-space vertices (in submission order). `None` when it is
-/// culled, degenerate, or its bounding box holds no sample centre of the viewport.
+/// Where [`setup_into`] puts what it makes of a triangle (nothing when it is culled,
+/// degenerate, or its bounding box holds no sample centre of the viewport).
+pub trait Keep {
+    /// A triangle with its inclusive sample bounding box `[x0, y0, x1, y1]`.
+    fn tri(&mut self, tri: Tri, b: [u32; 4]);
+    /// A small triangle that covers no sample centre.
+    fn empty(&mut self);
+}
+
+impl Keep for Option<SetUp> {
+    fn tri(&mut self, tri: Tri, b: [u32; 4]) {
+        *self = Some(SetUp::Tri(tri, b));
+    }
+    fn empty(&mut self) {
+        *self = Some(SetUp::Empty);
+    }
+}
+
+/// Whether `cull` discards a triangle of doubled signed area `area` (y-down window space, so
+/// GL's counter-clockwise front faces have negative area), or it is degenerate.
 #[inline(always)]
-pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<SetUp> {
-    let area = area2(&v);
+fn rejected(area: i64, cull: Cull) -> bool {
     let front = area < 0;
     let culled = match cull {
         Cull::None => false,
         Cull::Back => !front,
         Cull::Front => front,
     };
-    if area == 0 || culled {
-        return None;
-    }
-    let (v, area) = if area > 0 { ([v[0], v[1], v[2]], area) } else { ([v[0], v[2], v[1]], -area) };
-    let x = [v[0].x, v[1].x, v[2].x];
-    let y = [v[0].y, v[1].y, v[2].y];
+    area == 0 || culled
+}
+
+/// The depth plane through the three snapped vertices, ordered for positive doubled area
+/// `area`, in sample units, relative to vertex 0: `(dz/dx, dz/dy)`. `e1`, `e2` are vertices 1 and
+/// 2 minus vertex 0 (24.8 fixed point), `dz1`, `dz2` their depths minus vertex 0's.
+#[inline(always)]
+fn depth_plane(e1: (i32, i32), e2: (i32, i32), dz1: f32, dz2: f32, area: i64) -> (f32, f32) {
+    let (ex1, ey1) = (e1.0 as f32, e1.1 as f32);
+    let (ex2, ey2) = (e2.0 as f32, e2.1 as f32);
+    let k = ONE as f32 / area as f32;
+    ((dz1 * ey2 - dz2 * ey1) * k, (ex1 * dz2 - ex2 * dz1) * k)
+}
+
+/// Sets up a triangle from its window-space vertices (in submission order). `None` when it is
+/// culled, degenerate, or its bounding box holds no sample centre of the viewport.
+pub fn setup(v: [ScreenVertex; 3], cull: Cull, id: u32, vp: Viewport) -> Option<SetUp> {
+    let mut out = None;
+    setup_into(&v[0], &v[1], &v[2], cull, id, vp, &mut out);
+    out
+}
+
+/// [`setup`] of the vertices `a`, `b`, `c`, into `keep`.
+///
+/// Coordinates are inside the guard band, so below 2^26 in magnitude, and their differences
+/// fit `i32`.
+#[inline(always)]
+pub fn setup_into<K: Keep>(
+    a: &ScreenVertex,
+    b: &ScreenVertex,
+    c: &ScreenVertex,
+    cull: Cull,
+    id: u32,
+    vp: Viewport,
+    keep: &mut K,
+) {
+    let (x, y) = ([a.x, b.x, c.x], [a.y, b.y, c.y]);
     let (lo_x, hi_x) = (x[0].min(x[1]).min(x[2]), x[0].max(x[1]).max(x[2]));
     let (lo_y, hi_y) = (y[0].min(y[1]).min(y[2]), y[0].max(y[1]).max(y[2]));
-    let (bx0, bx1) = sample_range(lo_x, hi_x, vp.width - 1);
-    let (by0, by1) = sample_range(lo_y, hi_y, vp.height - 1);
-    if bx0 > bx1 || by0 > by1 {
-        return None;
-    }
-    let b = [bx0, by0, bx1, by1];
-    let shape = if hi_x - lo_x < SMALL_EXTENT && hi_y - lo_y < SMALL_EXTENT {
-        let mask = coverage(x, y, b, vp);
-        if mask == 0 {
-            return Some(SetUp::Empty);
-        }
-        // Sample centres of the box are within [lo, hi], vertex 0 too, and hi − lo < 2^11;
-        // the box is inside the viewport (< 2^15): all fit.
-        Shape::Small(Small {
-            mask,
-            x0: bx0 as u16,
-            y0: by0 as u16,
-            x1: bx1 as u16,
-            y1: by1 as u16,
-            dx0: (bx0 * ONE + ONE / 2 - x[0] as i64) as i16,
-            dy0: (by0 * ONE + ONE / 2 - y[0] as i64) as i16,
-        })
+    if hi_x - lo_x < SMALL_EXTENT && hi_y - lo_y < SMALL_EXTENT {
+        setup_small(x, y, [a.z, b.z, c.z], [lo_x, lo_y, hi_x, hi_y], cull, id, vp, keep);
     } else {
-        Shape::Big { x, y }
+        setup_big(a, b, c, cull, id, vp, keep);
+    }
+}
+
+/// [`setup_into`] of a triangle whose vertices span less than [`SMALL_EXTENT`] on both axes,
+/// with its vertex bounding box `[lo_x, lo_y, hi_x, hi_y]`.
+///
+/// Everything here fits `i32`: vertex differences are below 2^11, so the doubled area is below
+/// 2^22; see [`coverage`] for the edge functions.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn setup_small<K: Keep>(
+    x: [i32; 3],
+    y: [i32; 3],
+    z: [f32; 3],
+    lo_hi: [i32; 4],
+    cull: Cull,
+    id: u32,
+    vp: Viewport,
+    keep: &mut K,
+) {
+    let half = ONE as i32 / 2;
+    let bx0 = ((lo_hi[0] + half - 1) >> SUBPIXEL_BITS).max(0);
+    let by0 = ((lo_hi[1] + half - 1) >> SUBPIXEL_BITS).max(0);
+    let bx1 = ((lo_hi[2] - half) >> SUBPIXEL_BITS).min(vp.width as i32 - 1);
+    let by1 = ((lo_hi[3] - half) >> SUBPIXEL_BITS).min(vp.height as i32 - 1);
+    if bx0 > bx1 || by0 > by1 {
+        return;
+    }
+    let (e1, e2) = ((x[1] - x[0], y[1] - y[0]), (x[2] - x[0], y[2] - y[0]));
+    let area = e1.0 * e2.1 - e1.1 * e2.0;
+    if rejected(area as i64, cull) {
+        return;
+    }
+    // Reorder for positive area: swap vertices 1 and 2 (vertex 0 stays the plane's origin).
+    let neg = area < 0;
+    let (e1, e2) = if neg { (e2, e1) } else { (e1, e2) };
+    let (z1, z2) = if neg { (z[2], z[1]) } else { (z[1], z[2]) };
+    let area = area.abs();
+    // Vertex 0 relative to the centre of the box's first sample.
+    let (ox, oy) = (bx0 * ONE as i32 + half, by0 * ONE as i32 + half);
+    let p0 = (x[0] - ox, y[0] - oy);
+    let mask = coverage(p0, e1, e2, area, [bx0, by0, bx1, by1], vp);
+    if mask == 0 {
+        keep.empty();
+        return;
+    }
+    let (dzdx, dzdy) = depth_plane(e1, e2, z1 - z[0], z2 - z[0], area as i64);
+    // Sample centres of the box are within [lo, hi], vertex 0 too, and hi − lo < 2^11; the box
+    // is inside the viewport (< 2^15): all fit.
+    let shape = Shape::Small(Small {
+        mask,
+        x0: bx0 as u16,
+        y0: by0 as u16,
+        x1: bx1 as u16,
+        y1: by1 as u16,
+        dx0: -p0.0 as i16,
+        dy0: -p0.1 as i16,
+    });
+    let tri = Tri { id, z: z[0], dzdx, dzdy, shape };
+    keep.tri(tri, [bx0 as u32, by0 as u32, bx1 as u32, by1 as u32]);
+}
+
+/// [`setup_into`] of any other triangle: products in `i64`.
+#[inline(never)]
+fn setup_big<K: Keep>(
+    a: &ScreenVertex,
+    b: &ScreenVertex,
+    c: &ScreenVertex,
+    cull: Cull,
+    id: u32,
+    vp: Viewport,
+    keep: &mut K,
+) {
+    let (x, y, z) = ([a.x, b.x, c.x], [a.y, b.y, c.y], [a.z, b.z, c.z]);
+    let (x0, y0) = (x[0] as i64, y[0] as i64);
+    let area = (x[1] as i64 - x0) * (y[2] as i64 - y0) - (y[1] as i64 - y0) * (x[2] as i64 - x0);
+    if rejected(area, cull) {
+        return;
+    }
+    let (x, y, z, area) = if area > 0 {
+        (x, y, z, area)
+    } else {
+        ([x[0], x[2], x[1]], [y[0], y[2], y[1]], [z[0], z[2], z[1]], -area)
     };
-    // Depth plane through the three snapped vertices, in sample units, relative to vertex 0.
-    let (ex1, ey1) = ((x[1] - x[0]) as f32, (y[1] - y[0]) as f32);
-    let (ex2, ey2) = ((x[2] - x[0]) as f32, (y[2] - y[0]) as f32);
-    let (dz1, dz2) = (v[1].z - v[0].z, v[2].z - v[0].z);
-    let k = ONE as f32 / area as f32;
-    let dzdx = (dz1 * ey2 - dz2 * ey1) * k;
-    let dzdy = (ex1 * dz2 - ex2 * dz1) * k;
-    let tri = Tri { id, z: v[0].z, dzdx, dzdy, shape };
-    Some(SetUp::Tri(tri, [bx0 as u32, by0 as u32, bx1 as u32, by1 as u32]))
+    let [bx0, by0, bx1, by1] = sample_bbox(x, y, vp.width, vp.height);
+    if bx0 > bx1 || by0 > by1 {
+        return;
+    }
+    let (dzdx, dzdy) =
+        depth_plane((x[1] - x[0], y[1] - y[0]), (x[2] - x[0], y[2] - y[0]), z[1] - z[0], z[2] - z[0], area);
+    let tri = Tri { id, z: z[0], dzdx, dzdy, shape: Shape::Big { x, y } };
+    keep.tri(tri, [bx0 as u32, by0 as u32, bx1 as u32, by1 as u32]);
 }
 
 impl Tri {
@@ -299,3 +414,7 @@ pub fn bbox_in(x: [i32; 3], y: [i32; 3], rect: TileRect) -> Option<[u32; 4]> {
     }
     Some([x0 as u32, y0 as u32, b[2] as u32, b[3] as u32])
 }
+
+#[cfg(test)]
+#[path = "setup_tests.rs"]
+mod tests;

@@ -1,11 +1,13 @@
-//! The per-tile edge walk: a set-up triangle into a tile's visibility buffer.
+//! The per-tile walk: a set-up triangle into a tile's visibility buffer.
 //!
 //! A small triangle ([`Shape::Small`]) brings its coverage mask: the tile visits its set bits
-//! (restricted to the tile when the triangle straddles tiles). Any other triangle is walked:
-//! for each sample centre of its bounding box within the tile, the three biased edge functions
-//! are stepped incrementally (integer adds), and a sample is inside when all are ≥ 0 (one sign
-//! test on their OR). Inside samples pass the depth test when nearer (LESS) than what the tile
-//! holds, and then take the triangle's depth and id.
+//! (restricted to the tile when the triangle straddles tiles). Any other triangle is filled
+//! span by span: for each sample row of its bounding box within the tile, the covered columns
+//! are one interval (the triangle is convex), found from the three biased edge functions at
+//! the row's ends (see [`spans_big`]); the samples of the interval are then filled without
+//! per-sample edge tests. Both give exactly the samples at whose centres all three edge
+//! functions are ≥ 0. Covered samples pass the depth test when nearer (LESS) than what the
+//! tile holds, and then take the triangle's depth and id.
 //!
 //! Depth at a sample is computed the same way for both shapes: the plane at the start of the
 //! sample's row within the tile ([`Tri::depth_at`] at the first column the triangle's box has in
@@ -17,10 +19,14 @@ use super::{ONE, TileRect};
 /// Calls `f(i, j, z)` for every sample (column `i`, row `j` of the sample grid) of `rect` that
 /// `t` covers, with the triangle's window depth there (clamped to [0, 1]), row by row.
 #[inline(always)]
-pub fn walk(t: &Tri, rect: TileRect, f: impl FnMut(u32, u32, f32)) {
+pub fn walk(t: &Tri, rect: TileRect, mut f: impl FnMut(u32, u32, f32)) {
     match t.shape {
         Shape::Small(s) => walk_small(t, s, rect, f),
-        Shape::Big { x, y } => walk_big(t, x, y, rect, f),
+        Shape::Big { x, y } => spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
+            for i in a..=b {
+                f(i, j, (zrow + t.dzdx * (i - x0) as f32).clamp(0.0, 1.0));
+            }
+        }),
     }
 }
 
@@ -64,22 +70,89 @@ fn walk_small(t: &Tri, s: Small, rect: TileRect, mut f: impl FnMut(u32, u32, f32
     }
 }
 
+/// [`raster`] of a small triangle: [`walk_small`] with the depth test, the row-independent
+/// part of the depth plane computed once (the same operations in the same order, so the same
+/// depths) and the tile index of each bit found from that of the mask's origin.
 #[inline(always)]
-fn walk_big(t: &Tri, x: [i32; 3], y: [i32; 3], rect: TileRect, mut f: impl FnMut(u32, u32, f32)) {
+fn raster_small(t: &Tri, s: Small, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
+    let (x0, y0) = (s.x0 as u32, s.y0 as u32);
+    let mut m = s.mask;
+    let inside = x0 >= rect.x0
+        && y0 >= rect.y0
+        && (s.x1 as u32) < rect.x0 + rect.w
+        && (s.y1 as u32) < rect.y0 + rect.h;
+    if !inside {
+        m &= window(rect, x0, y0);
+    }
+    let xs = x0.max(rect.x0);
+    let dxs = s.dx0 as i64 + (xs - x0) as i64 * ONE;
+    // `depth_at(dxs, dy)` is `(z + dzdx·(dxs/ONE)) + dzdy·(dy/ONE)`.
+    let sc = 1.0 / ONE as f32;
+    let zx = t.z + t.dzdx * (dxs as f32 * sc);
+    let cx = (xs - x0) as i32;
+    // The tile index of bit (r, c) is `base + r·w + c`; the mask's origin may lie before the
+    // tile (bits outside it are masked off), so `base` is signed.
+    let w = rect.w as isize;
+    let base = (y0 as isize - rect.y0 as isize) * w + (x0 as isize - rect.x0 as isize);
+    while m != 0 {
+        let b = m.trailing_zeros();
+        m &= m - 1;
+        let (r, c) = (b >> 3, b & 7);
+        let zrow = zx + t.dzdy * ((s.dy0 as i64 + r as i64 * ONE) as f32 * sc);
+        let z = (zrow + t.dzdx * (c as i32 - cx) as f32).clamp(0.0, 1.0);
+        let at = (base + r as isize * w + c as isize) as usize;
+        if z < depth[at] {
+            depth[at] = z;
+            ids[at] = t.id;
+        }
+    }
+}
+
+/// The covered samples of row offsets `0..=n` of one edge function that is `r` at offset 0 and
+/// steps by `s` (so `r + n·s` at offset `n`): the inclusive range of offsets where it is ≥ 0,
+/// narrowing `(lo, hi)`; `lo > hi` when there is none. Exact: integer ceiling and floor
+/// quotients of non-negative operands.
+#[inline(always)]
+fn narrow(r: i64, s: i64, end: i64, (lo, hi): (i64, i64)) -> (i64, i64) {
+    match (r >= 0, end >= 0) {
+        (true, true) => (lo, hi),
+        (false, false) => (1, 0),
+        // Rising through zero (s > 0): the first offset with r + k·s ≥ 0 is ⌈−r / s⌉.
+        (false, true) => (lo.max((s - 1 - r) / s), hi),
+        // Falling through zero (s < 0): the last one is ⌊r / −s⌋.
+        (true, false) => (lo, hi.min(r / -s)),
+    }
+}
+
+/// Calls `span(j, x0, a, b, zrow)` for every sample row `j` of `rect` in which the big triangle
+/// `(x, y)` covers samples: exactly columns `a..=b` of the row, with `x0` the first column of
+/// the triangle's bounding box within the tile and `zrow` the (unclamped) depth plane at
+/// `(x0, j)`, as [`Tri::depth_at`] gives it.
+///
+/// An edge function is linear along the row, so it is ≥ 0 on an interval of it, found from its
+/// values at the row's two ends; the covered columns are the intersection of the three.
+#[inline(always)]
+fn spans_big(
+    t: &Tri,
+    x: [i32; 3],
+    y: [i32; 3],
+    rect: TileRect,
+    mut span: impl FnMut(u32, u32, u32, u32, f32),
+) {
     let Some([x0, y0, x1, y1]) = bbox_in(x, y, rect) else { return };
     let (sx, sy) = steps(x, y);
     let mut row = edges_at(x, y, x0, y0);
+    let n = (x1 - x0) as i64;
+    let across = [n * sx[0], n * sx[1], n * sx[2]];
     let dx = x0 as i64 * ONE + ONE / 2 - x[0] as i64;
     for j in y0..=y1 {
-        let mut e = row;
-        let zrow = t.depth_at(dx, j as i64 * ONE + ONE / 2 - y[0] as i64);
-        for (k, i) in (x0..=x1).enumerate() {
-            if (e[0] | e[1] | e[2]) >= 0 {
-                f(i, j, (zrow + t.dzdx * k as f32).clamp(0.0, 1.0));
-            }
-            e[0] += sx[0];
-            e[1] += sx[1];
-            e[2] += sx[2];
+        let mut lh = (0, n);
+        lh = narrow(row[0], sx[0], row[0] + across[0], lh);
+        lh = narrow(row[1], sx[1], row[1] + across[1], lh);
+        lh = narrow(row[2], sx[2], row[2] + across[2], lh);
+        if lh.0 <= lh.1 {
+            let zrow = t.depth_at(dx, j as i64 * ONE + ONE / 2 - y[0] as i64);
+            span(j, x0, x0 + lh.0 as u32, x0 + lh.1 as u32, zrow);
         }
         row[0] += sy[0];
         row[1] += sy[1];
@@ -92,11 +165,18 @@ fn walk_big(t: &Tri, x: [i32; 3], y: [i32; 3], rect: TileRect, mut f: impl FnMut
 #[inline]
 pub fn raster(t: &Tri, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
     let w = rect.w as usize;
-    walk(t, rect, |i, j, z| {
-        let at = (j - rect.y0) as usize * w + (i - rect.x0) as usize;
-        if z < depth[at] {
-            depth[at] = z;
-            ids[at] = t.id;
-        }
-    });
+    match t.shape {
+        Shape::Small(s) => raster_small(t, s, rect, depth, ids),
+        Shape::Big { x, y } => spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
+            let row = (j - rect.y0) as usize * w;
+            let (a, b, k0) = (row + (a - rect.x0) as usize, row + (b - rect.x0) as usize, (a - x0) as i32);
+            // Branch-free, so that it runs several samples at a time.
+            for (k, (d, id)) in depth[a..=b].iter_mut().zip(&mut ids[a..=b]).enumerate() {
+                let z = (zrow + t.dzdx * (k0 + k as i32) as f32).clamp(0.0, 1.0);
+                let nearer = z < *d;
+                *d = if nearer { z } else { *d };
+                *id = if nearer { t.id } else { *id };
+            }
+        }),
+    }
 }
