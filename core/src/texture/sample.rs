@@ -1005,6 +1005,7 @@ impl Texture {
     fn anisotropic_many(&self, lookups: &Lookups, max_probes: u32, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+            out.clear();
             out.extend(
                 lookups.iter().map(|l| self.anisotropic_with(l.uv, l.dx, l.dy, max_probes, wraps, true)),
             );
@@ -1013,10 +1014,13 @@ impl Texture {
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
+            // As in `trilinear_many`: every value is written.
+            out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
             unsafe { avx2::anisotropic_many(self, &mut chain, lookups, max_probes, out) };
             return;
         }
+        out.clear();
         out.reserve(lookups.len());
         out.extend(lookups.iter().map(|l| self.anisotropic_masked(&mut chain, l, max_probes)));
     }
@@ -1048,8 +1052,8 @@ impl Texture {
     /// chosen once and each filter's loop is tight, so the texel fetches of neighbouring
     /// lookups, which are independent, are in flight together.
     pub fn sample_many(&self, s: &Sampler, lookups: &Lookups, out: &mut Vec<[f32; 4]>) {
-        out.clear();
         let Some(base) = self.levels.first() else {
+            out.clear();
             out.resize(lookups.len(), [0.0; 4]);
             return;
         };
@@ -1057,10 +1061,12 @@ impl Texture {
         match s.filter {
             Filter::Nearest => {
                 let [u, v, ..] = lookups.columns();
+                out.clear();
                 out.extend(u.iter().zip(v).map(|(&u, &v)| nearest(base, u, v, wraps)));
             }
             Filter::Bilinear => {
                 let [u, v, ..] = lookups.columns();
+                out.clear();
                 out.extend(u.iter().zip(v).map(|(&u, &v)| bilinear(base, u, v, wraps)));
             }
             Filter::Trilinear => self.trilinear_many(lookups, wraps, out),
@@ -1074,15 +1080,20 @@ impl Texture {
     fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+            out.clear();
             out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
             return;
         };
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
+            // The kernel writes every value: resized, not cleared, so only lengths `out` never
+            // had are filled first.
+            out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
             unsafe { avx2::trilinear_many(self, &mut chain, lookups, out) };
             return;
         }
+        out.clear();
         out.reserve(lookups.len());
         out.extend(lookups.iter().map(|l| self.trilinear_masked(&mut chain, l)));
     }
@@ -1544,11 +1555,10 @@ mod tests {
             let mut chain = MaskedChain::new(&t).expect("a power of two");
             let want: Vec<[f32; 4]> = lookups.iter().map(|l| t.trilinear_masked(&mut chain, l)).collect();
             let mut chain = MaskedChain::new(&t).expect("a power of two");
-            let mut got = vec![[9.0; 4]];
+            let mut got = vec![[9.0; 4]; lookups.len()];
             // SAFETY: the CPU has AVX2 (checked above).
             unsafe { avx2::trilinear_many(&t, &mut chain, &lookups, &mut got) };
-            assert_eq!(got.len(), lookups.len() + 1, "appended");
-            for (k, (g, w)) in got[1..].iter().zip(&want).enumerate() {
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                 assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}: lookup {k} {:?}", lookups.get(k));
             }
             for max_probes in [1, 4, 16] {
@@ -1556,11 +1566,10 @@ mod tests {
                 let want: Vec<[f32; 4]> =
                     lookups.iter().map(|l| t.anisotropic_masked(&mut chain, l, max_probes)).collect();
                 let mut chain = MaskedChain::new(&t).expect("a power of two");
-                let mut got = vec![[9.0; 4]];
+                let mut got = vec![[9.0; 4]; lookups.len()];
                 // SAFETY: the CPU has AVX2 (checked above).
                 unsafe { avx2::anisotropic_many(&t, &mut chain, &lookups, max_probes, &mut got) };
-                assert_eq!(got.len(), lookups.len() + 1, "appended");
-                for (k, (g, w)) in got[1..].iter().zip(&want).enumerate() {
+                for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                     let l = lookups.get(k);
                     assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}, {max_probes}: {k} {l:?}");
                 }

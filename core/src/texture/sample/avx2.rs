@@ -138,7 +138,7 @@ fn corners(levels: &Levels, k: __m256i, fu: __m256, fv: __m256, out: &mut Corner
 }
 
 /// [`Texture::trilinear_many`] through `chain` (repeat on both axes, levels addressed by
-/// masks), eight lookups at a time; into `out` (appended).
+/// masks), eight lookups at a time, into `dst` (as long as `lookups`).
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -147,12 +147,9 @@ pub(super) unsafe fn trilinear_many<'a>(
     t: &'a Texture,
     chain: &mut MaskedChain<'a>,
     lookups: &Lookups,
-    out: &mut Vec<[f32; 4]>,
+    dst: &mut [[f32; 4]],
 ) {
-    let n = lookups.len();
-    let start = out.len();
-    out.resize(start + n, [0.0; 4]);
-    let dst = &mut out[start..];
+    let n = lookups.len().min(dst.len());
     let [u, v, dudx, dvdx, dudy, dvdy] = lookups.columns();
     let mut levels = Levels::new(chain);
     let mut resolved = chain.count;
@@ -396,7 +393,7 @@ fn footprints(chain: &MaskedChain<'_>, max_probes: u32, c: [__m256; 6], out: &mu
 
 /// [`Texture::anisotropic_many`] through `chain` (repeat on both axes, levels addressed by
 /// masks; `max_probes` in `1..=16`): the footprints eight at a time, then each lookup's probes;
-/// into `out` (appended).
+/// into `dst` (as long as `lookups`).
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -406,12 +403,9 @@ pub(super) unsafe fn anisotropic_many<'a>(
     chain: &mut MaskedChain<'a>,
     lookups: &Lookups,
     max_probes: u32,
-    out: &mut Vec<[f32; 4]>,
+    dst: &mut [[f32; 4]],
 ) {
-    let n = lookups.len();
-    let start = out.len();
-    out.resize(start + n, [0.0; 4]);
-    let dst = &mut out[start..];
+    let n = lookups.len().min(dst.len());
     let cols = lookups.columns();
     let mut f = Footprints {
         n: [0; 8],
