@@ -4,8 +4,6 @@
 //! premultiplied linear light; an uncovered sample counts as transparent black, so alpha is the
 //! covered fraction. Depth keeps the nearest sample (1 where nothing was drawn).
 
-use glam::Vec4;
-
 use crate::composite::Operator;
 
 /// Where a resolved tile goes: rows of `dst_c` / `dst_d` (`stride` pixels apart), starting at
@@ -71,13 +69,7 @@ pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
     for row in 0..h {
         let d = row * dst.stride + dst.x0;
         if let Some(bg) = dst.over {
-            // `Operator::Over.pixel(c, bg)` (F = 1, G = 1 − α_c) as one vector expression:
-            // `1·c` is `c`, so the values are the same.
-            let bg = Vec4::from_array(bg);
-            for c in &mut dst.color[d..d + w] {
-                let f = Vec4::from_array(*c);
-                *c = (f + bg * (1.0 - f.w)).to_array();
-            }
+            crate::shade::over_row(&mut dst.color[d..d + w], bg);
         }
         if let Some(dd) = dst.depth.as_deref_mut() {
             dd[d..d + w].copy_from_slice(&depth[row * w..(row + 1) * w]);

@@ -96,15 +96,18 @@ pub fn render_layer(
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
             let x0 = (vis.rect.x0 / s) as usize;
             if s == 1 {
-                // One sample per pixel: shaded where the pixels go, no tile buffer and no copy.
-                ctx.shade_tile(vis, scratch, TileOut { buf: &mut band_c[x0..], stride: w });
+                // One sample per pixel: shaded (and composited) where the pixels go, no tile
+                // buffer and no copy.
+                let out = TileOut { buf: &mut band_c[x0..], stride: w, over: target.over };
+                ctx.shade_tile(vis, scratch, out);
                 let depth = if target.depth { Some(&mut **band_d) } else { None };
-                let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
+                let dst = Dest { color: band_c, depth, stride: w, x0, over: None };
                 resolve::in_place(vis.depth, vis.rect.w, vis.rect.h, dst);
                 return;
             }
             samples.resize((vis.rect.w * vis.rect.h) as usize, [0.0; 4]);
-            ctx.shade_tile(vis, scratch, TileOut { buf: samples, stride: vis.rect.w as usize });
+            let out = TileOut { buf: samples, stride: vis.rect.w as usize, over: None };
+            ctx.shade_tile(vis, scratch, out);
             let depth = if target.depth { Some(&mut **band_d) } else { None };
             let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);

@@ -105,6 +105,8 @@ pub struct VisTile<'a> {
     pub depth: &'a [f32],
     /// Triangle id per sample ([`EMPTY`] where empty).
     pub ids: &'a [u32],
+    /// No triangle reached the tile: every id is [`EMPTY`] and every depth 1.
+    pub empty: bool,
 }
 
 /// Counters from one rasterization.
@@ -174,8 +176,12 @@ where
             let n = (rect.w * rect.h) as usize;
             depth[..n].fill(1.0);
             ids[..n].fill(EMPTY);
-            bins.replay(t, |tri| tile::raster(tri, rect, &mut depth[..n], &mut ids[..n]));
-            per_tile(&VisTile { rect, depth: &depth[..n], ids: &ids[..n] }, &mut band);
+            let mut empty = true;
+            bins.replay(t, |tri| {
+                empty = false;
+                tile::raster(tri, rect, &mut depth[..n], &mut ids[..n]);
+            });
+            per_tile(&VisTile { rect, depth: &depth[..n], ids: &ids[..n], empty }, &mut band);
         }
     });
     cancel.check()?;

@@ -106,6 +106,20 @@ pub struct TileOut<'a> {
     pub buf: &'a mut [[f32; 4]],
     /// Distance between rows.
     pub stride: usize,
+    /// Composite every sample over this premultiplied colour as its row is finished (while
+    /// the row is in cache), rather than store the bare surface.
+    pub over: Option<[f32; 4]>,
+}
+
+/// `Operator::Over.pixel(c, bg)` (F = 1, G = 1 − α_c) for every sample of `row`, as one vector
+/// expression (`1·c` is `c`, so the values are the same).
+#[inline]
+pub fn over_row(row: &mut [[f32; 4]], bg: [f32; 4]) {
+    let bg = Vec4::from_array(bg);
+    for c in row {
+        let f = Vec4::from_array(*c);
+        *c = (f + bg * (1.0 - f.w)).to_array();
+    }
 }
 
 /// Reusable per-worker memory of [`ShadeContext::shade_tile`].
@@ -141,11 +155,11 @@ impl<'a> ShadeContext<'a> {
     /// samples per triangle, set every run's triangle up, then shade the samples.
     pub fn shade_tile(&self, vis: &VisTile<'_>, scratch: &mut ShadeScratch, out: TileOut<'_>) {
         let r = vis.rect;
-        let (w, stride) = (r.w as usize, out.stride);
+        let (w, stride, over) = (r.w as usize, out.stride, out.over);
         let out = out.buf;
-        if self.surfaces.is_empty() {
+        if self.surfaces.is_empty() || vis.empty {
             for j in 0..r.h as usize {
-                out[j * stride..j * stride + w].fill([0.0; 4]);
+                out[j * stride..j * stride + w].fill(over.unwrap_or([0.0; 4]));
             }
             return;
         }
@@ -285,6 +299,9 @@ impl<'a> ShadeContext<'a> {
                     let base = color * Vec4::from_array(*texel);
                     *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
                 }
+            }
+            if let Some(bg) = over {
+                over_row(&mut out[orow..orow + w], bg);
             }
         }
     }
