@@ -46,17 +46,21 @@ fn window(rect: TileRect, x0: u32, y0: u32) -> u64 {
     (bits(c0, c1) * 0x0101_0101_0101_0101) & bits(8 * r0, 8 * r1)
 }
 
+/// The bits of `s.mask` that fall in `rect` (all of them when its box lies inside).
 #[inline(always)]
-fn walk_small(t: &Tri, s: Small, rect: TileRect, mut f: impl FnMut(u32, u32, f32)) {
+fn in_tile(s: Small, rect: TileRect) -> u64 {
     let (x0, y0) = (s.x0 as u32, s.y0 as u32);
-    let mut m = s.mask;
     let inside = x0 >= rect.x0
         && y0 >= rect.y0
         && (s.x1 as u32) < rect.x0 + rect.w
         && (s.y1 as u32) < rect.y0 + rect.h;
-    if !inside {
-        m &= window(rect, x0, y0);
-    }
+    if inside { s.mask } else { s.mask & window(rect, x0, y0) }
+}
+
+#[inline(always)]
+fn walk_small(t: &Tri, s: Small, rect: TileRect, mut f: impl FnMut(u32, u32, f32)) {
+    let (x0, y0) = (s.x0 as u32, s.y0 as u32);
+    let mut m = in_tile(s, rect);
     // The column where the walk of this tile would start its rows.
     let xs = x0.max(rect.x0);
     let dxs = s.dx0 as i64 + (xs - x0) as i64 * ONE;
@@ -76,14 +80,7 @@ fn walk_small(t: &Tri, s: Small, rect: TileRect, mut f: impl FnMut(u32, u32, f32
 #[inline(always)]
 fn raster_small(t: &Tri, s: Small, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
     let (x0, y0) = (s.x0 as u32, s.y0 as u32);
-    let mut m = s.mask;
-    let inside = x0 >= rect.x0
-        && y0 >= rect.y0
-        && (s.x1 as u32) < rect.x0 + rect.w
-        && (s.y1 as u32) < rect.y0 + rect.h;
-    if !inside {
-        m &= window(rect, x0, y0);
-    }
+    let mut m = in_tile(s, rect);
     let xs = x0.max(rect.x0);
     let dxs = s.dx0 as i64 + (xs - x0) as i64 * ONE;
     // `depth_at(dxs, dy)` is `(z + dzdx·(dxs/ONE)) + dzdy·(dy/ONE)`.
