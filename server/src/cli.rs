@@ -368,12 +368,15 @@ fn run_render(
     let prepared = tessel_core::prepare(&scene, &assets, &limits)?;
     let frames = frames.max(1);
     let keep = tessel_core::Outputs { layers: outputs.is_some() };
+    // Each frame hands its buffers back for the next one to render into, as a framebuffer
+    // is reused (llvmpipe's peer does the same).
     for _ in 0..warm {
-        tessel_core::render_with(
+        let frame = tessel_core::render_with(
             &prepared,
             &Cancel::with_deadline(Instant::now() + limits.render_time),
             keep,
         )?;
+        prepared.recycle(frame);
     }
     let mut times = Vec::with_capacity(frames as usize);
     let mut passes = Vec::with_capacity(frames as usize);
@@ -384,7 +387,9 @@ fn run_render(
         let frame = tessel_core::render_with(&prepared, &cancel, keep)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
         passes.push(frame.passes.clone());
-        last = Some(frame);
+        if let Some(previous) = last.replace(frame) {
+            prepared.recycle(previous);
+        }
     }
     let frame = last.expect("one frame");
     write_image(output, &frame.image, prepared.encoding)?;

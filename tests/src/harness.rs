@@ -277,6 +277,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         maps: Vec::new(),
         map_names: Vec::new(),
         composite: None,
+        targets: Default::default(),
     }
 }
 

@@ -14,7 +14,7 @@ use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
 use crate::output::resolve::{self, Dest, box_filter};
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
-use crate::shade::{ShadeContext, ShadeScratch, Surface, TileOut};
+use crate::shade::{ShadeContext, Surface, TileOut};
 
 /// Tile side in samples, before rounding to whole pixels.
 const TILE_SAMPLES: u32 = 64;
@@ -78,19 +78,23 @@ pub fn render_layer(
     };
     let tile = (TILE_SAMPLES / s).max(1) * s;
     let (w, h) = (p.width as usize, p.height as usize);
-    let mut color = vec![[0.0f32; 4]; w * h];
-    let mut depth = vec![1.0f32; if target.depth { w * h } else { 0 }];
+    // The last frame's buffers where it handed them back: every element is written below.
+    let mut color = p.targets.color(w * h);
+    let mut depth = if target.depth { p.targets.depth(w * h) } else { Vec::new() };
     // Each band of tiles owns its rows of the layer's colour and depth.
     let band_px = (tile / s) as usize * w;
+    let band_count = color.len().div_ceil(band_px);
     let depth_bands: Vec<&mut [f32]> = if target.depth {
         depth.chunks_mut(band_px).collect()
     } else {
-        (0..color.len().div_ceil(band_px)).map(|_| <&mut [f32]>::default()).collect()
+        (0..band_count).map(|_| <&mut [f32]>::default()).collect()
     };
+    let mut scratch = p.targets.bands(band_count);
     let bands: Vec<_> = color
         .chunks_mut(band_px)
         .zip(depth_bands)
-        .map(|(c, d)| (c, d, ShadeScratch::default(), Vec::new()))
+        .zip(scratch.iter_mut())
+        .map(|((c, d), b)| (&mut b.tile, (c, d, &mut b.shade, &mut b.samples)))
         .collect();
     let stats =
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
@@ -106,12 +110,14 @@ pub fn render_layer(
                 return;
             }
             samples.resize((vis.rect.w * vis.rect.h) as usize, [0.0; 4]);
-            let out = TileOut { buf: samples, stride: vis.rect.w as usize, over: None };
+            let out = TileOut { buf: &mut samples[..], stride: vis.rect.w as usize, over: None };
             ctx.shade_tile(vis, scratch, out);
             let depth = if target.depth { Some(&mut **band_d) } else { None };
             let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
-        })?;
+        });
+    p.targets.give_bands(scratch);
+    let stats = stats?;
     let color = RgbaImage { width: p.width, height: p.height, pixels: color };
     let depth = DepthImage { width: p.width, height: p.height, depth };
     Ok((LayerImage { name: plan.name.clone(), color, depth }, stats))

@@ -14,6 +14,7 @@ pub mod composite;
 pub mod frame;
 pub mod layer;
 pub mod prepare;
+pub mod targets;
 
 pub use frame::{Frame, FrameStats, LayerImage, PassTiming};
 pub use prepare::{Drawable, LayerPlan, Prepared, prepare, prepare_with};
@@ -85,7 +86,8 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
     if let Some(plan) = &p.composite {
         let colours: Vec<&RgbaImage> = layers.iter().map(|l| &l.color).collect();
         let w = p.width as usize;
-        let mut pixels = vec![[0.0f32; 4]; w * p.height as usize];
+        // Every pixel is written: a kept buffer needs no clearing.
+        let mut pixels = p.targets.color(w * p.height as usize);
         pixels.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, row)| {
             for (x, c) in row.iter_mut().enumerate() {
                 let k = y * w + x;
@@ -95,7 +97,8 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         passes.push(PassTiming::since("composite".into(), t));
         let image = RgbaImage { width: p.width, height: p.height, pixels };
         if !outputs.layers {
-            layers.clear();
+            // Not an output: the next frame renders its layers into them.
+            give_back(p, layers.drain(..));
         }
         return Ok(Frame { image, layers, passes, stats });
     }
@@ -109,11 +112,12 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         layers.pop().expect("one layer").color
     } else if outputs.layers {
         let n = (p.width * p.height) as usize;
-        let pixels = (0..n)
-            .into_par_iter()
+        let mut pixels = p.targets.color(n);
+        pixels
+            .par_iter_mut()
+            .enumerate()
             .with_min_len(4096)
-            .map(|k| stack(k, layers[0].color.pixels[k], &layers[1..]))
-            .collect();
+            .for_each(|(k, c)| *c = stack(k, layers[0].color.pixels[k], &layers[1..]));
         RgbaImage { width: p.width, height: p.height, pixels }
     } else {
         // Composite in place, into the bottom layer's memory.
@@ -125,8 +129,17 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
             .enumerate()
             .with_min_len(4096)
             .for_each(|(k, c)| *c = stack(k, *c, &rest));
+        give_back(p, rest);
         bottom
     };
     passes.push(PassTiming::since("composite".into(), t));
     Ok(Frame { image, layers, passes, stats })
+}
+
+/// Keeps layers that are not outputs of the frame for the next frame's layers.
+fn give_back(p: &Prepared, layers: impl IntoIterator<Item = LayerImage>) {
+    for l in layers {
+        p.targets.give_color(l.color.pixels);
+        p.targets.give_depth(l.depth.depth);
+    }
 }

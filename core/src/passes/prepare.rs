@@ -12,6 +12,8 @@ use std::sync::Arc;
 use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use super::composite::{self, CompositePlan};
+use super::frame::Frame;
+use super::targets::Targets;
 use crate::assets::Assets;
 use crate::cancel::Cancel;
 use crate::decode::gltf::{self, AlphaMode, GltfMaterial};
@@ -87,12 +89,24 @@ pub struct Prepared {
     pub map_names: Vec<String>,
     /// The scene's composite expression, resolved (else the layers stack with `over`).
     pub composite: Option<CompositePlan>,
+    /// Frame buffers handed back by [`Prepared::recycle`], for the next frame.
+    pub targets: Targets,
 }
 
 impl Prepared {
     /// How many maps have built a mip chain so far (on demand, by a minified lookup).
     pub fn mip_chains_built(&self) -> usize {
         self.maps.iter().filter(|m| m.built_on_demand()).count()
+    }
+
+    /// Hands a finished frame's buffers back, for the next frame of this scene to render into
+    /// (as a framebuffer is reused from frame to frame) instead of allocating its own.
+    pub fn recycle(&self, frame: Frame) {
+        self.targets.give_color(frame.image.pixels);
+        for l in frame.layers {
+            self.targets.give_color(l.color.pixels);
+            self.targets.give_depth(l.depth.depth);
+        }
     }
 
     /// Triangles the scene draws.
@@ -373,6 +387,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         maps: maps.maps,
         map_names: maps.names,
         composite,
+        targets: Targets::default(),
     })
 }
 

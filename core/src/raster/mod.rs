@@ -109,6 +109,16 @@ pub struct VisTile<'a> {
     pub empty: bool,
 }
 
+/// A band's tile-sized visibility buffer, reused from tile to tile (and, kept by the caller,
+/// from frame to frame).
+#[derive(Debug, Default)]
+pub struct TileMemory {
+    /// Window depth per sample.
+    pub depth: Vec<f32>,
+    /// Triangle id per sample.
+    pub ids: Vec<u32>,
+}
+
 /// Counters from one rasterization.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct RasterStats {
@@ -127,9 +137,10 @@ pub fn band_count(vp: Viewport, tile: u32) -> usize {
 
 /// Rasterizes `draws` into a visibility buffer tile by tile. Tiles come in rows ("bands") of
 /// `tile` sample rows; each band goes, with its tiles left to right, to one worker, which hands
-/// every finished tile to `per_tile` together with `bands[k]`, the caller's output for band k
+/// every finished tile to `per_tile` together with `bands[k].1`, the caller's output for band k
 /// (typically the band's rows of a frame-sized buffer, so tiles are written where they belong
-/// with no copy and no locking).
+/// with no copy and no locking). `bands[k].0` is the memory the band's tiles are rasterized
+/// into (any contents: every tile resets what it uses).
 ///
 /// `tile` is the tile side in samples; `bands.len()` must be [`band_count`]. Checks `cancel`
 /// once per chunk of triangles and once per tile.
@@ -138,7 +149,7 @@ pub fn rasterize<B, F>(
     vp: Viewport,
     tile: u32,
     cancel: &Cancel,
-    bands: Vec<B>,
+    bands: Vec<(&mut TileMemory, B)>,
     per_tile: F,
 ) -> Result<RasterStats>
 where
@@ -163,10 +174,11 @@ where
     let bins = bin::bin(draws, vp, tile, cancel)?;
     let rects = bins.rects();
     let tiles_x = bins.tiles_x() as usize;
-    bands.into_par_iter().enumerate().for_each(|(ty, mut band)| {
+    bands.into_par_iter().enumerate().for_each(|(ty, (memory, mut band))| {
         let side = tile.clamp(1, 1024) as usize;
-        let mut depth = vec![1.0f32; side * side];
-        let mut ids = vec![EMPTY; side * side];
+        let TileMemory { depth, ids } = memory;
+        depth.resize(side * side, 1.0);
+        ids.resize(side * side, EMPTY);
         for tx in 0..tiles_x {
             if cancel.reason().is_some() {
                 return;
