@@ -268,6 +268,20 @@ impl<'a> ShadeContext<'a> {
                     _ => None,
                 };
                 let Some((t, map, plane)) = batch else {
+                    let m = &surface.material;
+                    if m.unlit && m.texture.is_none() && !surface.mesh.colors.is_empty() {
+                        // Vertex colours alone (`finish` for an unlit, untextured surface): the
+                        // three colours read once per run, the same arithmetic per sample.
+                        let c = &surface.mesh.colors;
+                        let cols = [c[idx[0]], c[idx[1]], c[idx[2]]];
+                        let base = m.color.extend(m.alpha);
+                        for i in span {
+                            let w = setup.weights(self.mode, ndc_x(i as u32), y);
+                            let b = base * (cols[0] * w[0] + cols[1] * w[1] + cols[2] * w[2]);
+                            out[orow + i] = premultiply(b.truncate().extend(b.w), m.alpha_mode);
+                        }
+                        continue;
+                    }
                     for i in span {
                         let x = ndc_x(i as u32);
                         out[orow + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
