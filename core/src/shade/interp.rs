@@ -218,6 +218,15 @@ impl TriSetup {
         TriSetup { kind: Kind::General(Box::new(General { rows, w, clip: c })), front: det > 0.0 }
     }
 
+    /// The setup of a triangle none of whose weights depend on where the sample is (flat
+    /// weights on an unlit surface): nothing reads it. Were it read, its weights would be
+    /// finite ([1, 0, 0]).
+    #[inline(always)]
+    pub fn unused() -> Self {
+        let kind = Kind::Small { p0: [0.0; 2], e1: [0.0; 2], e2: [0.0; 2], inv_area: 0.0, q: [0.0; 3] };
+        TriSetup { kind, front: true }
+    }
+
     /// Screen-space barycentrics of the small path.
     #[inline(always)]
     fn screen(p0: [f64; 2], e1: [f32; 2], e2: [f32; 2], inv_area: f32, x: f64, y: f64) -> [f32; 3] {

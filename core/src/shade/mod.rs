@@ -217,11 +217,20 @@ impl<'a> ShadeContext<'a> {
             tris.push((sk as u32, [ix[0], ix[1], ix[2]]));
         }
         clips.clear();
-        clips.extend(tris.iter().map(|&(sk, idx)| {
-            let clip = self.surfaces[sk as usize].clip;
-            [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
-        }));
-        setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| (sk, idx, TriSetup::new(c))));
+        // Flat weights are constant and an unlit surface is not lit from either side: such a
+        // surface's triangles need no setup at all.
+        let needs_setup = |sk: u32| !(self.mode == Mode::Flat && self.surfaces[sk as usize].material.unlit);
+        if self.surfaces.iter().enumerate().any(|(sk, _)| needs_setup(sk as u32)) {
+            clips.extend(tris.iter().map(|&(sk, idx)| {
+                let clip = self.surfaces[sk as usize].clip;
+                [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
+            }));
+            setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| {
+                (sk, idx, if needs_setup(sk) { TriSetup::new(c) } else { TriSetup::unused() })
+            }));
+        } else {
+            setups.extend(tris.iter().map(|&(sk, idx)| (sk, idx, TriSetup::unused())));
+        }
         // Texture coordinates of perspective-correct textured surfaces as planes (see [`Plane2`]).
         planes.clear();
         let any_textured =
