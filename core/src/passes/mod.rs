@@ -98,7 +98,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         let image = RgbaImage { width: p.width, height: p.height, pixels };
         if !outputs.layers {
             // Not an output: the next frame renders its layers into them.
-            give_back(p, layers.drain(..));
+            layers.drain(..).for_each(|l| p.targets.give_layer(l));
         }
         return Ok(Frame { image, layers, passes, stats });
     }
@@ -129,17 +129,9 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
             .enumerate()
             .with_min_len(4096)
             .for_each(|(k, c)| *c = stack(k, *c, &rest));
-        give_back(p, rest);
+        rest.into_iter().for_each(|l| p.targets.give_layer(l));
         bottom
     };
     passes.push(PassTiming::since("composite".into(), t));
     Ok(Frame { image, layers, passes, stats })
-}
-
-/// Keeps layers that are not outputs of the frame for the next frame's layers.
-fn give_back(p: &Prepared, layers: impl IntoIterator<Item = LayerImage>) {
-    for l in layers {
-        p.targets.give_color(l.color.pixels);
-        p.targets.give_depth(l.depth.depth);
-    }
 }

@@ -103,10 +103,7 @@ impl Prepared {
     /// (as a framebuffer is reused from frame to frame) instead of allocating its own.
     pub fn recycle(&self, frame: Frame) {
         self.targets.give_color(frame.image.pixels);
-        for l in frame.layers {
-            self.targets.give_color(l.color.pixels);
-            self.targets.give_depth(l.depth.depth);
-        }
+        frame.layers.into_iter().for_each(|l| self.targets.give_layer(l));
     }
 
     /// Triangles the scene draws.

@@ -16,6 +16,7 @@
 use std::fmt;
 use std::sync::Mutex;
 
+use super::frame::LayerImage;
 use crate::raster::TileMemory;
 use crate::shade::ShadeScratch;
 
@@ -124,6 +125,12 @@ impl Targets {
         if !v.is_empty() {
             give(&self.depth, v);
         }
+    }
+
+    /// Keeps a layer's colour and depth for a later frame.
+    pub fn give_layer(&self, l: LayerImage) {
+        self.give_color(l.color.pixels);
+        self.give_depth(l.depth.depth);
     }
 
     /// Keeps bands' working memory for a later frame.

@@ -220,7 +220,7 @@ impl<'a> ShadeContext<'a> {
         // Flat weights are constant and an unlit surface is not lit from either side: such a
         // surface's triangles need no setup at all.
         let needs_setup = |sk: u32| !(self.mode == Mode::Flat && self.surfaces[sk as usize].material.unlit);
-        if self.surfaces.iter().enumerate().any(|(sk, _)| needs_setup(sk as u32)) {
+        if (0..self.surfaces.len() as u32).any(needs_setup) {
             clips.extend(tris.iter().map(|&(sk, idx)| {
                 let clip = self.surfaces[sk as usize].clip;
                 [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
