@@ -90,6 +90,7 @@ impl Texture {
     ///
     /// The chain costs a third more memory than level 0.
     pub fn build_mips(&mut self) -> usize {
+        self.forget_copies();
         self.levels.truncate(1);
         while let Some(last) = self.levels.last() {
             if last.width <= 1 && last.height <= 1 {

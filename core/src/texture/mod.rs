@@ -15,13 +15,17 @@
 //! Why floats: colour maps are sRGB-decoded once at load, so every filter averages linear light
 //! (a 50 % black/white checker minifies to linear 0.5, i.e. sRGB 188, not 128) and EXR data needs no
 //! second path. The cost is 16 bytes per texel, which is what [`crate::Limits::max_map_bytes`] is
-//! checked against when a map is decoded.
+//! checked against when a map is decoded. The trilinear filter, the one most used, reads a
+//! 15-bit integer copy instead when every value of the map is in `[0, 1]` ([`fixed`]): half the
+//! bytes per texel and integer lerps, within 2·10⁻⁴ of the floats.
 //!
 //! * [`wrap`](mod@wrap) — integer texel addressing for `repeat`, `clamp` and `mirror`.
 //! * [`mip`] — the box-filtered mip chain and validation of uploaded chains.
+//! * [`fixed`] — the 15-bit copy of a map's levels that the trilinear filter reads.
 //! * [`sample`] — the [`Sampler`] and the four filters.
 //! * [`procedural`] — checker, gradient and noise generators.
 
+mod fixed;
 pub mod mip;
 pub mod procedural;
 pub mod sample;
@@ -96,6 +100,12 @@ pub struct Texture {
     on_demand: bool,
     /// Levels 1.. built on demand (only when `on_demand` and `levels` holds level 0 alone).
     built: OnceLock<Vec<Level>>,
+    /// The 15-bit copy of `levels` for trilinear lookups ([`fixed`]), made by the first one;
+    /// `None` inside when the map cannot have one.
+    fixed_given: OnceLock<Option<fixed::Fixed>>,
+    /// The 15-bit copy of `levels` and `built`, made by the first minified trilinear lookup of
+    /// an on-demand chain.
+    fixed_all: OnceLock<Option<fixed::Fixed>>,
 }
 
 impl Texture {
@@ -107,7 +117,15 @@ impl Texture {
     /// A texture of `width × height` with exactly these `levels` (not checked: see
     /// [`Texture::from_levels`] for the checked form). Every lookup tolerates inconsistent levels.
     pub fn with_levels(width: u32, height: u32, levels: Vec<Level>) -> Self {
-        Texture { width, height, levels, on_demand: false, built: OnceLock::new() }
+        Texture {
+            width,
+            height,
+            levels,
+            on_demand: false,
+            built: OnceLock::new(),
+            fixed_given: OnceLock::new(),
+            fixed_all: OnceLock::new(),
+        }
     }
 
     /// A one-level texture of `width × height` texels (row-major, row 0 at `v = 0`).
@@ -134,6 +152,31 @@ impl Texture {
     /// with levels already (an uploaded chain) keeps them.
     pub fn mips_on_demand(&mut self) {
         self.on_demand = self.levels.len() == 1;
+        self.forget_copies();
+    }
+
+    /// Drops the 15-bit copies, after the levels changed.
+    fn forget_copies(&mut self) {
+        self.fixed_given = OnceLock::new();
+        self.fixed_all = OnceLock::new();
+    }
+
+    /// The 15-bit copy ([`fixed`]) holding at least levels `0..=k`, made the first time it is
+    /// asked for (building an on-demand chain when `k` needs it); `None` if the map cannot have
+    /// one or has no level `k`. Whether a map has one depends on its given levels alone.
+    pub(crate) fn fixed(&self, k: usize) -> Option<&fixed::Fixed> {
+        if let Some(all) = self.fixed_all.get() {
+            return all.as_ref().filter(|f| k < f.levels.len());
+        }
+        if k < self.levels.len() {
+            return self.fixed_given.get_or_init(|| fixed::Fixed::new(&self.levels, &[])).as_ref();
+        }
+        self.level(k)?;
+        let built = self.built.get().map_or(&[][..], Vec::as_slice);
+        self.fixed_all
+            .get_or_init(|| fixed::Fixed::new(&self.levels, built))
+            .as_ref()
+            .filter(|f| k < f.levels.len())
     }
 
     /// Whether an on-demand chain has been built (the renderer counts these).

@@ -10,7 +10,10 @@
 //!   take it: exponent plus mantissa fraction, [`texture_unit_log2`]),
 //!   `ρ = max(|∂(uv·size)/∂x|, |∂(uv·size)/∂y|)` (lengths in level-0 texels, GL's eq. 8.7);
 //!   `λ ≤ 0` is magnification (bilinear on level 0), otherwise `λ` is clamped to the last level
-//!   and bilinear lookups in levels `⌊λ⌋` and `⌊λ⌋ + 1` are blended by `fract λ`.
+//!   and bilinear lookups in levels `⌊λ⌋` and `⌊λ⌋ + 1` are blended by `fract λ`. Maps whose
+//!   values are all in `[0, 1]`, with `repeat` and power-of-two levels, are read from their
+//!   15-bit copy with integer lerps (`super::fixed`; within 2·10⁻⁴ of the float filter, which
+//!   [`Texture::trilinear`] is and which every other map keeps).
 //! * `anisotropic` — a footprint filter that is exact where it can be. The pixel's footprint is
 //!   the ellipse that the Jacobian `J = ∂(s,t)/∂(x,y)` (in level-0 texels) makes of the unit disc:
 //!   its semi-axes are the singular values `σ_max ≥ σ_min` of `J` and its major axis is the first
@@ -40,6 +43,7 @@
 
 use glam::{DVec3, Vec2, Vec4};
 
+use super::fixed::Fixed;
 use super::wrap::{reduce, wrap};
 use super::{Level, Texture};
 use crate::scene::{Filter, TextureRef, Wrap};
@@ -226,14 +230,14 @@ const MAGIC: f32 = 12_582_912.0;
 
 /// `⌊x⌋` for `|x| < 2²²` in four float instructions (no integer conversion).
 #[inline(always)]
-fn floor_small(x: f32) -> f32 {
+pub(super) fn floor_small(x: f32) -> f32 {
     let r = (x + MAGIC) - MAGIC;
     if r > x { r - 1.0 } else { r }
 }
 
 /// The integer value of a whole `f32` `k` with `|k| ≤ 2²²`, from the bits of `k + MAGIC`.
 #[inline(always)]
-fn int_small(k: f32) -> i32 {
+pub(super) fn int_small(k: f32) -> i32 {
     (k + MAGIC).to_bits() as i32 - MAGIC.to_bits() as i32
 }
 
@@ -375,6 +379,9 @@ struct MaskedChain<'a> {
     size: Vec2,
     /// The last level lookups may use ([`Texture::level_count`] − 1).
     last: usize,
+    /// The texture's 15-bit copy ([`super::fixed`]), holding at least levels `0..count`, when
+    /// the trilinear filter reads it ([`MaskedChain::with_fixed`]); else the float levels.
+    fixed: Option<&'a Fixed>,
 }
 
 impl<'a> MaskedChain<'a> {
@@ -391,7 +398,14 @@ impl<'a> MaskedChain<'a> {
             return None;
         }
         let levels = [(base, Vec2::ONE); Self::MAX_LEVELS];
-        Some(MaskedChain { levels, count: 1, size: base.size, last })
+        Some(MaskedChain { levels, count: 1, size: base.size, last, fixed: None })
+    }
+
+    /// Trilinear lookups through this chain read `t`'s 15-bit copy if it has one.
+    #[inline]
+    fn with_fixed(mut self, t: &'a Texture) -> Self {
+        self.fixed = t.fixed(0);
+        self
     }
 
     /// Resolves the levels up to `k` (at most `last`); false if one is missing or cannot be
@@ -402,6 +416,14 @@ impl<'a> MaskedChain<'a> {
             let Some(l) = t.level(self.count).and_then(MaskedLevel::new) else { return false };
             self.levels[self.count] = (l, l.size / self.size);
             self.count += 1;
+        }
+        if let Some(f) = self.fixed
+            && f.levels.len() < self.count
+        {
+            match t.fixed(self.count - 1) {
+                Some(f) => self.fixed = Some(f),
+                None => return false,
+            }
         }
         k < self.count
     }
@@ -1079,18 +1101,24 @@ impl Texture {
     /// (the same arithmetic, so the same values), else lookup by lookup.
     fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
-        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat).map(|c| c.with_fixed(self)) else {
             out.clear();
             out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
             return;
         };
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
-            // The kernel writes every value: resized, not cleared, so only lengths `out` never
+            // The kernels write every value: resized, not cleared, so only lengths `out` never
             // had are filled first.
             out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
-            unsafe { avx2::trilinear_many(self, &mut chain, lookups, out) };
+            unsafe {
+                if chain.fixed.is_some() {
+                    avx2::trilinear_fixed_many(self, &mut chain, lookups, out)
+                } else {
+                    avx2::trilinear_many(self, &mut chain, lookups, out)
+                }
+            };
             return;
         }
         out.clear();
@@ -1115,6 +1143,10 @@ impl Texture {
         if top >= chain.count && !chain.resolve(self, top) {
             return general(l);
         }
+        if let Some(f) = chain.fixed {
+            // `resolve` keeps the copy at least `count > top` levels long.
+            return f.trilinear(k, top, t, u, v);
+        }
         let ((a, _), (b, _)) = (chain.levels[k], chain.levels[top]);
         let (near, far) = bilinear_pair(&a, &b, u, v);
         if t > 0.0 { near + (far - near) * t } else { near }.to_array()
@@ -1128,7 +1160,18 @@ impl Texture {
         match s.filter {
             Filter::Nearest => nearest(base, uv.x, uv.y, s.wraps()),
             Filter::Bilinear => bilinear(base, uv.x, uv.y, s.wraps()),
-            Filter::Trilinear => self.trilinear(uv, self.lambda(duv_dx, duv_dy), s.wraps()),
+            Filter::Trilinear => {
+                let wraps = s.wraps();
+                if wraps.u == Wrap::Repeat
+                    && wraps.v == Wrap::Repeat
+                    && let Some(mut chain) = MaskedChain::new(self).map(|c| c.with_fixed(self))
+                    && chain.fixed.is_some()
+                {
+                    // The 15-bit filter, as the batches read it.
+                    return self.trilinear_masked(&mut chain, Lookup { uv, dx: duv_dx, dy: duv_dy });
+                }
+                self.trilinear(uv, self.lambda(duv_dx, duv_dy), wraps)
+            }
             Filter::Anisotropic => self.anisotropic(uv, duv_dx, duv_dy, s.anisotropy, s.wraps()),
         }
     }
@@ -1354,16 +1397,25 @@ mod tests {
         let sam = s(Filter::Trilinear, Wrap::Repeat);
         let uv = Vec2::new(0.25, 0.25);
         let tri = |k: f32| t.sample(&sam, uv, Vec2::new(k / 2.0, 0.0), Vec2::new(0.0, k / 2.0))[0];
+        // These values are in [0, 1], so lookups read the 15-bit copy: to within a few of its
+        // steps (1/32767) of the exact values.
+        let close = |a: f32, b: f32| (a - b).abs() < 1e-4;
         // Magnified (ρ < 1): bilinear level 0, here texel (0, 0) exactly.
         assert_eq!(tri(0.5), 0.0);
         assert_eq!(tri(1.0), 0.0);
         // ρ = 1.5: λ = ½ as a texture unit takes it (mantissa fraction), halfway between
         // texel (0, 0) and the 1×1 level; ρ = √2 is λ = 0.414, not the exact 0.5.
-        assert!((tri(1.5) - 0.5 * mean).abs() < 1e-5, "{}", tri(1.5));
-        assert!((tri(2f32.sqrt()) - (2f32.sqrt() - 1.0) * mean).abs() < 1e-5, "{}", tri(2f32.sqrt()));
+        assert!(close(tri(1.5), 0.5 * mean), "{}", tri(1.5));
+        assert!(close(tri(2f32.sqrt()), (2f32.sqrt() - 1.0) * mean), "{}", tri(2f32.sqrt()));
         // λ ≥ 1 is the last level, the mean; λ past the chain stays there.
-        assert!(near(tri(2.0), mean));
-        assert!(near(tri(1e6), mean));
+        assert!(close(tri(2.0), mean));
+        assert!(close(tri(1e6), mean));
+        // The float filter (`Texture::trilinear`) gives them to rounding.
+        let float = |k: f32| {
+            t.trilinear(uv, t.lambda(Vec2::new(k / 2.0, 0.0), Vec2::new(0.0, k / 2.0)), Wrap::Repeat)[0]
+        };
+        assert!((float(1.5) - 0.5 * mean).abs() < 1e-6);
+        assert!(near(float(2.0), mean));
         // The explicit λ entry point agrees.
         assert!((t.trilinear(uv, 0.5, Wrap::Repeat)[0] - 0.2).abs() < 1e-6);
         assert!(near(t.lambda(Vec2::new(1.0, 0.0), ZERO), 1.0));
@@ -1561,6 +1613,20 @@ mod tests {
             for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                 assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}: lookup {k} {:?}", lookups.get(k));
             }
+            // The 15-bit kernel against the 15-bit scalar path, the chain resolved as it goes.
+            let mut chain = MaskedChain::new(&t).expect("a power of two").with_fixed(&t);
+            assert!(chain.fixed.is_some(), "a checker of 0 and 1 has a 15-bit copy");
+            let want: Vec<[f32; 4]> = lookups.iter().map(|l| t.trilinear_masked(&mut chain, l)).collect();
+            let mut t2 = Texture::from_level(t.levels[0].clone());
+            t2.mips_on_demand();
+            let mut chain = MaskedChain::new(&t2).expect("a power of two").with_fixed(&t2);
+            let mut got = vec![[9.0; 4]; lookups.len()];
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { avx2::trilinear_fixed_many(&t2, &mut chain, &lookups, &mut got) };
+            assert!(t2.fixed_all.get().is_some_and(Option::is_some), "minified lookups made the whole copy");
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "15-bit {n}: {k} {:?}", lookups.get(k));
+            }
             for max_probes in [1, 4, 16] {
                 let mut chain = MaskedChain::new(&t).expect("a power of two");
                 let want: Vec<[f32; 4]> =
@@ -1590,6 +1656,73 @@ mod tests {
                 assert_eq!(bits(&a), bits(&b), "row {case}");
             }
         }
+    }
+
+    #[test]
+    fn the_15_bit_trilinear_filter_is_the_float_one_within_its_bound() {
+        // Random values in [0, 1] (no texel sits on a 15-bit step), random footprints from
+        // magnified to 1:300: every channel within 2·10⁻⁴ of the float filter, about three
+        // 15-bit steps (quantized texels, truncated weights and three rounded lerps).
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let texels = (0..128 * 64).map(|_| [rnd(), rnd(), rnd(), rnd()]).collect();
+        let mut t = Texture::from_texels(128, 64, texels).unwrap();
+        t.mips_on_demand();
+        let sam = s(Filter::Trilinear, Wrap::Repeat);
+        let (mut worst, mut sum, mut count) = (0f32, 0f64, 0);
+        for _ in 0..20_000 {
+            let uv = Vec2::new(rnd() * 40.0 - 20.0, rnd() * 40.0 - 20.0);
+            let scale = 10f32.powf(rnd() * 3.5 - 1.0) / 128.0;
+            let (dx, dy) = (Vec2::new(rnd(), rnd() * 0.2) * scale, Vec2::new(rnd() * 0.2, rnd()) * scale);
+            let got = t.sample(&sam, uv, dx, dy);
+            let want = t.trilinear(uv, t.lambda(dx, dy), Wrap::Repeat);
+            for c in 0..4 {
+                let e = (got[c] - want[c]).abs();
+                worst = worst.max(e);
+                sum += e as f64;
+                count += 1;
+            }
+        }
+        assert!(worst < 2e-4, "worst {worst}");
+        // And it is not the float filter by accident: the mean difference is a fraction of a step.
+        let mean = sum / count as f64;
+        assert!(mean > 1e-6 && mean < 4e-5, "mean {mean}");
+        assert!(t.fixed_all.get().is_some_and(Option::is_some));
+        // A map with a value above 1 (HDR) keeps the float filter, bit for bit.
+        let mut hdr = grey(2, &[&[0.0, 3.0], &[0.4, 1.0]]);
+        hdr.build_mips();
+        for k in [0.3f32, 1.5, 4.0] {
+            let (uv, d) = (Vec2::new(0.3, 0.7), Vec2::new(k / 2.0, 0.1));
+            let want = hdr.trilinear(uv, hdr.lambda(d, d.perp()), Wrap::Repeat);
+            assert_eq!(hdr.sample(&sam, uv, d, d.perp()), want);
+        }
+        assert!(hdr.fixed(0).is_none());
+        // So does a clamped one.
+        let clamp = s(Filter::Trilinear, Wrap::Clamp);
+        let (uv, d) = (Vec2::new(0.3, 0.7), Vec2::new(0.6, 0.1));
+        assert_eq!(t.sample(&clamp, uv, d, d.perp()), t.trilinear(uv, t.lambda(d, d.perp()), Wrap::Clamp));
+    }
+
+    #[test]
+    fn a_magnified_trilinear_lookup_copies_level_0_alone() {
+        let mut t = checker(64, 4);
+        t.levels.truncate(1);
+        t.mips_on_demand();
+        let sam = s(Filter::Trilinear, Wrap::Repeat);
+        let small = Vec2::new(0.1 / 64.0, 0.0);
+        t.sample(&sam, Vec2::new(0.3, 0.2), small, small.perp());
+        assert!(!t.built_on_demand(), "magnified: no chain");
+        assert_eq!(t.fixed_given.get().and_then(Option::as_ref).map(|f| f.levels.len()), Some(1));
+        assert!(t.fixed_all.get().is_none());
+        let big = Vec2::new(8.0 / 64.0, 0.0);
+        let got = t.sample(&sam, Vec2::new(0.3, 0.2), big, big.perp());
+        assert!(t.built_on_demand());
+        assert_eq!(t.fixed_all.get().and_then(Option::as_ref).map(|f| f.levels.len()), Some(7));
+        // λ = 3 on a checker of 4-texel squares: level 3 is flat grey.
+        assert!((got[0] - 0.5).abs() < 1e-4, "{got:?}");
     }
 
     fn checker(n: u32, c: u32) -> Texture {

@@ -15,7 +15,8 @@ use std::arch::x86_64::*;
 
 use glam::Vec2;
 
-use super::{Lookups, MAGIC, MaskedChain, ProbeBox, ProjectiveRow, Texture, probes_2x2_masked};
+use super::super::fixed;
+use super::{Fixed, Lookups, MAGIC, MaskedChain, ProbeBox, ProjectiveRow, Texture, probes_2x2_masked};
 
 /// Whether this CPU runs the kernels of this module.
 #[inline]
@@ -137,6 +138,77 @@ fn corners(levels: &Levels, k: __m256i, fu: __m256, fv: __m256, out: &mut Corner
     }
 }
 
+/// One batch of eight trilinear lookups' level of detail, as [`MaskedChain::lambda`] and
+/// [`Texture::trilinear_masked`] compute it.
+struct Lod {
+    /// The coordinates.
+    u: __m256,
+    v: __m256,
+    /// `⌊λ⌋`, the level above it when `fract λ > 0` (else `⌊λ⌋` again), and `fract λ`.
+    k: __m256i,
+    top: __m256i,
+    frac: __m256,
+    /// Whether any lane needs its `top` level.
+    any_up: bool,
+    /// The highest `top`.
+    highest: usize,
+}
+
+/// The [`Lod`] of lookups `i..i + 8`, or `None` when a coordinate is outside the masked range
+/// (`|u|, |v| < 2²²`, false for NaN), which the scalar path takes.
+///
+/// # Safety
+/// `i + 8` must not exceed the length of `cols`' columns.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn lod(chain: &MaskedChain<'_>, cols: &[&[f32]; 6], i: usize) -> Option<Lod> {
+    let [u, v, dudx, dvdx, dudy, dvdy] = *cols;
+    // SAFETY: `i + 8` is within every column (the caller's promise).
+    let load = |c: &[f32]| unsafe { _mm256_loadu_ps(c.as_ptr().add(i)) };
+    let (uu, vv) = (load(u), load(v));
+    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+    let limit = _mm256_set1_ps(4_194_304.0);
+    let ok = _mm256_and_ps(
+        _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(uu, abs), limit),
+        _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(vv, abs), limit),
+    );
+    if _mm256_movemask_ps(ok) != 0xff {
+        return None;
+    }
+    // λ as `MaskedChain::lambda`: squared lengths in level-0 texels.
+    let (sw, sh) = (_mm256_set1_ps(chain.size.x), _mm256_set1_ps(chain.size.y));
+    let len2 = |a: __m256, b: __m256| {
+        let (a, b) = (_mm256_mul_ps(a, sw), _mm256_mul_ps(b, sh));
+        _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b))
+    };
+    let (x, y) = (len2(load(dudx), load(dvdx)), len2(load(dudy), load(dvdy)));
+    // f32::max: the other operand where one is NaN; then NaN (both) → 0.
+    let m = _mm256_max_ps(y, x);
+    let m = _mm256_blendv_ps(m, y, _mm256_cmp_ps::<_CMP_UNORD_Q>(x, x));
+    let rho = _mm256_sqrt_ps(_mm256_max_ps(m, _mm256_setzero_ps()));
+    // `texture_unit_log2`: exponent plus mantissa fraction. Zero and subnormal ρ give about
+    // −127, ∞ gives 128; the clamp below makes them 0 and the last level.
+    let bits = _mm256_castps_si256(rho);
+    let e = _mm256_sub_epi32(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(127));
+    let mant = _mm256_castsi256_ps(_mm256_or_si256(
+        _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
+        _mm256_set1_epi32(0x3f80_0000),
+    ));
+    let l = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(mant, _mm256_set1_ps(1.0)));
+    let last = _mm256_set1_ps(chain.last as f32);
+    let lambda = _mm256_and_ps(_mm256_min_ps(l, last), _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()));
+    let k = _mm256_cvttps_epi32(lambda);
+    let frac = _mm256_sub_ps(lambda, _mm256_cvtepi32_ps(k));
+    let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(frac, _mm256_setzero_ps()));
+    let top = _mm256_sub_epi32(k, up);
+    let mut tops = [0u32; 8];
+    // SAFETY: eight lanes into an array of eight.
+    unsafe { _mm256_storeu_si256(tops.as_mut_ptr().cast(), top) };
+    let highest = tops.iter().copied().max().unwrap_or(0) as usize;
+    let any_up = _mm256_movemask_ps(_mm256_castsi256_ps(up)) != 0;
+    Some(Lod { u: uu, v: vv, k, top, frac, any_up, highest })
+}
+
 /// [`Texture::trilinear_many`] through `chain` (repeat on both axes, levels addressed by
 /// masks), eight lookups at a time, into `dst` (as long as `lookups`).
 ///
@@ -150,7 +222,7 @@ pub(super) unsafe fn trilinear_many<'a>(
     dst: &mut [[f32; 4]],
 ) {
     let n = lookups.len().min(dst.len());
-    let [u, v, dudx, dvdx, dudy, dvdy] = lookups.columns();
+    let cols = lookups.columns();
     let mut levels = Levels::new(chain);
     let mut resolved = chain.count;
     let (mut near, mut far) = (
@@ -162,69 +234,29 @@ pub(super) unsafe fn trilinear_many<'a>(
     let full = if chain.levels[0].0.texels.len() < 1 << 28 { n / 8 * 8 } else { 0 };
     let mut i = 0;
     while i < full {
-        // SAFETY: `i + 8 ≤ n`, the length of every column; AVX2 is enabled.
-        let fast = unsafe {
-            let load = |c: &[f32]| _mm256_loadu_ps(c.as_ptr().add(i));
-            let (uu, vv) = (load(u), load(v));
-            // |u|, |v| < 2²² (false for NaN): else the scalar path for these eight.
-            let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
-            let limit = _mm256_set1_ps(4_194_304.0);
-            let ok = _mm256_and_ps(
-                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(uu, abs), limit),
-                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(vv, abs), limit),
-            );
-            if _mm256_movemask_ps(ok) == 0xff {
-                // λ as `MaskedChain::lambda`: squared lengths in level-0 texels.
-                let (sw, sh) = (_mm256_set1_ps(chain.size.x), _mm256_set1_ps(chain.size.y));
-                let len2 = |a: __m256, b: __m256| {
-                    let (a, b) = (_mm256_mul_ps(a, sw), _mm256_mul_ps(b, sh));
-                    _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b))
-                };
-                let (x, y) = (len2(load(dudx), load(dvdx)), len2(load(dudy), load(dvdy)));
-                // f32::max: the other operand where one is NaN; then NaN (both) → 0.
-                let m = _mm256_max_ps(y, x);
-                let m = _mm256_blendv_ps(m, y, _mm256_cmp_ps::<_CMP_UNORD_Q>(x, x));
-                let rho = _mm256_sqrt_ps(_mm256_max_ps(m, _mm256_setzero_ps()));
-                // `texture_unit_log2`: exponent plus mantissa fraction. Zero and subnormal ρ
-                // give about −127, ∞ gives 128; the clamp below makes them 0 and the last level.
-                let bits = _mm256_castps_si256(rho);
-                let e = _mm256_sub_epi32(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(127));
-                let mant = _mm256_castsi256_ps(_mm256_or_si256(
-                    _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
-                    _mm256_set1_epi32(0x3f80_0000),
-                ));
-                let l = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(mant, _mm256_set1_ps(1.0)));
-                let last = _mm256_set1_ps(chain.last as f32);
-                let lambda = _mm256_and_ps(
-                    _mm256_min_ps(l, last),
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()),
-                );
-                let k = _mm256_cvttps_epi32(lambda);
-                let frac = _mm256_sub_ps(lambda, _mm256_cvtepi32_ps(k));
-                let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(frac, _mm256_setzero_ps()));
-                let top = _mm256_sub_epi32(k, up);
-                _mm256_storeu_si256(tops.as_mut_ptr().cast(), top);
-                let highest = tops.iter().copied().max().unwrap_or(0) as usize;
-                if highest >= resolved && !(chain.resolve(t, highest)) {
-                    false
-                } else {
-                    if chain.count != resolved {
-                        resolved = chain.count;
-                        levels = Levels::new(chain);
-                    }
-                    _mm256_storeu_si256(ks.as_mut_ptr().cast(), k);
-                    _mm256_storeu_ps(ts.as_mut_ptr(), frac);
-                    let fu = _mm256_sub_ps(uu, floor(uu));
-                    let fv = _mm256_sub_ps(vv, floor(vv));
-                    corners(&levels, k, fu, fv, &mut near);
-                    if _mm256_movemask_ps(_mm256_castsi256_ps(up)) != 0 {
-                        corners(&levels, top, fu, fv, &mut far);
-                    }
-                    true
+        // SAFETY: `i + 8 ≤ n`, the length of every column.
+        let batch = unsafe { lod(chain, &cols, i) };
+        let fast = match batch {
+            Some(b) if b.highest < resolved || chain.resolve(t, b.highest) => {
+                if chain.count != resolved {
+                    resolved = chain.count;
+                    levels = Levels::new(chain);
                 }
-            } else {
-                false
+                // SAFETY: eight-lane stores into arrays of eight.
+                unsafe {
+                    _mm256_storeu_si256(ks.as_mut_ptr().cast(), b.k);
+                    _mm256_storeu_si256(tops.as_mut_ptr().cast(), b.top);
+                    _mm256_storeu_ps(ts.as_mut_ptr(), b.frac);
+                }
+                let fu = _mm256_sub_ps(b.u, floor(b.u));
+                let fv = _mm256_sub_ps(b.v, floor(b.v));
+                corners(&levels, b.k, fu, fv, &mut near);
+                if b.any_up {
+                    corners(&levels, b.top, fu, fv, &mut far);
+                }
+                true
             }
+            _ => false,
         };
         if fast {
             for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
@@ -282,6 +314,188 @@ pub(super) unsafe fn trilinear_many<'a>(
         i += 8;
     }
     for (j, o) in dst.iter_mut().enumerate().skip(full) {
+        *o = t.trilinear_masked(chain, lookups.get(j));
+    }
+}
+
+/// A 15-bit copy's level tables ([`super::Fixed`]), as [`Levels`] for the float levels: sizes,
+/// masks, stored row lengths and where each level starts in the one texel array.
+struct FixedTables {
+    w: Table,
+    h: Table,
+    mw: Table,
+    mh: Table,
+    stride: Table,
+    offset: Table,
+}
+
+impl FixedTables {
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn new(f: &Fixed) -> Self {
+        let mut t = [[0f32; MaskedChain::MAX_LEVELS]; 6];
+        for (k, l) in f.levels.iter().enumerate().take(MaskedChain::MAX_LEVELS) {
+            t[0][k] = l.w as f32;
+            t[1][k] = l.h as f32;
+            t[2][k] = f32::from_bits(l.w - 1);
+            t[3][k] = f32::from_bits(l.h - 1);
+            t[4][k] = f32::from_bits(l.stride);
+            t[5][k] = f32::from_bits(l.offset);
+        }
+        FixedTables {
+            w: Table::new(&t[0]),
+            h: Table::new(&t[1]),
+            mw: Table::new(&t[2]),
+            mh: Table::new(&t[3]),
+            stride: Table::new(&t[4]),
+            offset: Table::new(&t[5]),
+        }
+    }
+}
+
+/// One level's part of eight bilinear lookups in a 15-bit copy: per lane the index of the top
+/// pair's first texel and of the bottom pair's, and the weights along x and y in `0..2¹⁵` (the
+/// low 16 bits of each 32-bit entry are the weight).
+struct FixedCorners {
+    top: [u32; 8],
+    bottom: [u32; 8],
+    wx: [u32; 8],
+    wy: [u32; 8],
+}
+
+impl FixedCorners {
+    const ZERO: FixedCorners = FixedCorners { top: [0; 8], bottom: [0; 8], wx: [0; 8], wy: [0; 8] };
+}
+
+/// [`super::fixed::weight`] per lane.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn weights(a: __m256) -> __m256i {
+    let w = _mm256_cvttps_epi32(_mm256_mul_ps(a, _mm256_set1_ps(32768.0)));
+    _mm256_min_epi32(w, _mm256_set1_epi32(fixed::ONE))
+}
+
+/// [`Fixed::bilinear`]'s addressing in the levels `k` of the lanes, for the coordinates'
+/// fractions `fu`, `fv`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn fixed_corners(tb: &FixedTables, k: __m256i, fu: __m256, fv: __m256, out: &mut FixedCorners) {
+    let half = _mm256_set1_ps(0.5);
+    let x = _mm256_sub_ps(_mm256_mul_ps(fu, tb.w.at(k)), half);
+    let y = _mm256_sub_ps(_mm256_mul_ps(fv, tb.h.at(k)), half);
+    let (fx, fy) = (floor(x), floor(y));
+    // Whole values in [−1, 2²²): the conversion is exact.
+    let c0 = _mm256_and_si256(_mm256_cvttps_epi32(fx), tb.mw.at_i(k));
+    let r0 = _mm256_and_si256(_mm256_cvttps_epi32(fy), tb.mh.at_i(k));
+    let stride = tb.stride.at_i(k);
+    let top = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(r0, stride), c0), tb.offset.at_i(k));
+    let store = |a: &mut [u32; 8], v: __m256i| {
+        // SAFETY: eight lanes into an array of eight.
+        unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), v) }
+    };
+    store(&mut out.top, top);
+    store(&mut out.bottom, _mm256_add_epi32(top, stride));
+    store(&mut out.wx, weights(_mm256_sub_ps(x, fx)));
+    store(&mut out.wy, weights(_mm256_sub_ps(y, fy)));
+}
+
+/// [`Texture::trilinear_many`] through `chain` and its 15-bit copy (`chain.fixed`; without one,
+/// lookup by lookup), eight lookups at a time, into `dst` (as long as `lookups`): the level of
+/// detail and the addressing on eight lanes as in [`trilinear_many`], then lookup by lookup
+/// both levels' top pairs in one register and their bottom pairs in another (two 16-byte reads
+/// each), and [`Fixed::trilinear`]'s lerps on sixteen 16-bit lanes (`pmulhrsw`, whose rounding
+/// [`super::fixed::lerp`] is). The results are the scalar path's bit for bit; the tests check it.
+///
+/// (Hardware gathers of one texel per lane were tried first: fewer instructions, but 35 % slower
+/// on the Xeon this was measured on.)
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn trilinear_fixed_many<'a>(
+    t: &'a Texture,
+    chain: &mut MaskedChain<'a>,
+    lookups: &Lookups,
+    dst: &mut [[f32; 4]],
+) {
+    let n = lookups.len().min(dst.len());
+    let cols = lookups.columns();
+    let Some(mut fixed) = chain.fixed else {
+        for (j, o) in dst.iter_mut().enumerate().take(n) {
+            *o = t.trilinear_masked(chain, lookups.get(j));
+        }
+        return;
+    };
+    let mut tables = FixedTables::new(fixed);
+    let (mut near, mut far) = (FixedCorners::ZERO, FixedCorners::ZERO);
+    let mut wt = [0u32; 8];
+    let scale = _mm_set1_ps(fixed::SCALE);
+    let lerp = |a: __m256i, b: __m256i, w: __m256i| {
+        _mm256_add_epi16(a, _mm256_mulhrs_epi16(_mm256_sub_epi16(b, a), w))
+    };
+    let lerp128 =
+        |a: __m128i, b: __m128i, w: __m128i| _mm_add_epi16(a, _mm_mulhrs_epi16(_mm_sub_epi16(b, a), w));
+    // The weight in the low 16 bits of `w` in every 16-bit lane.
+    let splat = |w: &u32| _mm_set1_epi16(*w as i16);
+    let pair = |a: __m128i, b: __m128i| _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(a), b);
+    let float = |q: __m128i| _mm_mul_ps(_mm_cvtepi32_ps(_mm_cvtepu16_epi32(q)), scale);
+    let full = n / 8 * 8;
+    let mut i = 0;
+    while i < full {
+        // SAFETY: `i + 8 ≤ n`, the length of every column.
+        let batch = unsafe { lod(chain, &cols, i) };
+        let batch = batch.filter(|b| b.highest < chain.count || chain.resolve(t, b.highest));
+        let (Some(b), Some(f)) = (batch, chain.fixed) else {
+            for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
+                *o = t.trilinear_masked(chain, lookups.get(i + j));
+            }
+            i += 8;
+            continue;
+        };
+        if !std::ptr::eq(f, fixed) {
+            fixed = f;
+            tables = FixedTables::new(fixed);
+        }
+        let fu = _mm256_sub_ps(b.u, floor(b.u));
+        let fv = _mm256_sub_ps(b.v, floor(b.v));
+        fixed_corners(&tables, b.k, fu, fv, &mut near);
+        let base = fixed.texels.as_ptr();
+        // SAFETY (the texel reads below): each index is `offset + row·stride + col` of a level
+        // the copy holds (`k ≤ top ≤ highest < count ≤` its levels, as `resolve` keeps it), with
+        // `col ≤ w − 1`, `row ≤ h − 1` (masks), and the pair's second texel at `col + 1 ≤ w`,
+        // the bottom pair at `row + 1 ≤ h`: inside the level's `(w + 1)·(h + 1)` texels.
+        let texels = |k: u32| unsafe { _mm_loadu_si128(base.add(k as usize).cast()) };
+        let mut out = |j: usize, c: __m128| {
+            // SAFETY: `i + j < i + 8 ≤ n ≤ dst.len()`.
+            unsafe { _mm_storeu_ps(dst.as_mut_ptr().add(i + j).cast(), c) }
+        };
+        if b.any_up {
+            fixed_corners(&tables, b.top, fu, fv, &mut far);
+            // SAFETY: eight lanes into an array of eight.
+            unsafe { _mm256_storeu_si256(wt.as_mut_ptr().cast(), weights(b.frac)) };
+            for (j, wt) in wt.iter().enumerate() {
+                let top = pair(texels(near.top[j]), texels(far.top[j]));
+                let bottom = pair(texels(near.bottom[j]), texels(far.bottom[j]));
+                // Columns along y, then the right column (the upper half of each pair) along x.
+                let col = lerp(top, bottom, pair(splat(&near.wy[j]), splat(&far.wy[j])));
+                let row = lerp(
+                    col,
+                    _mm256_shuffle_epi32::<0b01_00_11_10>(col),
+                    pair(splat(&near.wx[j]), splat(&far.wx[j])),
+                );
+                let (a, z) = (_mm256_castsi256_si128(row), _mm256_extracti128_si256::<1>(row));
+                out(j, float(lerp128(a, z, splat(wt))));
+            }
+        } else {
+            for j in 0..8 {
+                let col = lerp128(texels(near.top[j]), texels(near.bottom[j]), splat(&near.wy[j]));
+                let row = lerp128(col, _mm_shuffle_epi32::<0b01_00_11_10>(col), splat(&near.wx[j]));
+                out(j, float(row));
+            }
+        }
+        i += 8;
+    }
+    for (j, o) in dst.iter_mut().enumerate().take(n).skip(full) {
         *o = t.trilinear_masked(chain, lookups.get(j));
     }
 }
