@@ -1627,6 +1627,15 @@ mod tests {
             for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                 assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "15-bit {n}: {k} {:?}", lookups.get(k));
             }
+            // Runs of every length up to two batches (the last batch padded).
+            for len in 1..=17 {
+                let first = 200 * len;
+                let part: Lookups = lookups.iter().skip(first).take(len).collect();
+                let mut got = vec![[9.0; 4]; len];
+                // SAFETY: the CPU has AVX2 (checked above).
+                unsafe { avx2::trilinear_fixed_many(&t2, &mut chain, &part, &mut got) };
+                assert_eq!(got, want[first..first + len], "15-bit {n}, a run of {len}");
+            }
             for max_probes in [1, 4, 16] {
                 let mut chain = MaskedChain::new(&t).expect("a power of two");
                 let want: Vec<[f32; 4]> =

@@ -376,10 +376,16 @@ fn weights(a: __m256) -> __m256i {
 }
 
 /// [`Fixed::bilinear`]'s addressing in the levels `k` of the lanes, for the coordinates'
-/// fractions `fu`, `fv`.
+/// fractions `fu`, `fv`; gives the weights (along x, along y) also as vectors.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn fixed_corners(tb: &FixedTables, k: __m256i, fu: __m256, fv: __m256, out: &mut FixedCorners) {
+fn fixed_corners(
+    tb: &FixedTables,
+    k: __m256i,
+    fu: __m256,
+    fv: __m256,
+    out: &mut FixedCorners,
+) -> (__m256i, __m256i) {
     let half = _mm256_set1_ps(0.5);
     let x = _mm256_sub_ps(_mm256_mul_ps(fu, tb.w.at(k)), half);
     let y = _mm256_sub_ps(_mm256_mul_ps(fv, tb.h.at(k)), half);
@@ -395,8 +401,10 @@ fn fixed_corners(tb: &FixedTables, k: __m256i, fu: __m256, fv: __m256, out: &mut
     };
     store(&mut out.top, top);
     store(&mut out.bottom, _mm256_add_epi32(top, stride));
-    store(&mut out.wx, weights(_mm256_sub_ps(x, fx)));
-    store(&mut out.wy, weights(_mm256_sub_ps(y, fy)));
+    let (wx, wy) = (weights(_mm256_sub_ps(x, fx)), weights(_mm256_sub_ps(y, fy)));
+    store(&mut out.wx, wx);
+    store(&mut out.wy, wy);
+    (wx, wy)
 }
 
 /// [`Texture::trilinear_many`] through `chain` and its 15-bit copy (`chain.fixed`; without one,
@@ -429,6 +437,17 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
     let mut tables = FixedTables::new(fixed);
     let (mut near, mut far) = (FixedCorners::ZERO, FixedCorners::ZERO);
     let mut wt = [0u32; 8];
+    // Per lookup of a two-level batch its four weights as 16-bit words: near and far along y,
+    // near and far along x; one 8-byte broadcast and a byte shuffle make each register of them.
+    let mut packed = [0u64; 8];
+    let pick = |lo: i8, hi: i8| {
+        let (l, h) = ([lo, lo + 1], [hi, hi + 1]);
+        _mm256_setr_epi8(
+            l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1],
+            h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1],
+        )
+    };
+    let (pick_y, pick_x) = (pick(0, 2), pick(4, 6));
     let scale = _mm_set1_ps(fixed::SCALE);
     let lerp = |a: __m256i, b: __m256i, w: __m256i| {
         _mm256_add_epi16(a, _mm256_mulhrs_epi16(_mm256_sub_epi16(b, a), w))
@@ -439,17 +458,30 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
     let splat = |w: &u32| _mm_set1_epi16(*w as i16);
     let pair = |a: __m128i, b: __m128i| _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(a), b);
     let float = |q: __m128i| _mm_mul_ps(_mm_cvtepi32_ps(_mm_cvtepu16_epi32(q)), scale);
-    let full = n / 8 * 8;
+    // The last batch, when shorter than eight: its lookups padded with copies of its last one
+    // (each lane's result depends on its lookup alone), its results written here first.
+    let (mut pad, mut pad_out) = ([[0f32; 8]; 6], [[0f32; 4]; 8]);
     let mut i = 0;
-    while i < full {
-        // SAFETY: `i + 8 ≤ n`, the length of every column.
-        let batch = unsafe { lod(chain, &cols, i) };
+    while i < n {
+        let m = (n - i).min(8);
+        let (batch_cols, at) = if m == 8 {
+            (cols, i)
+        } else {
+            for (p, c) in pad.iter_mut().zip(cols) {
+                for (l, x) in p.iter_mut().enumerate() {
+                    *x = c[i + l.min(m - 1)];
+                }
+            }
+            (pad.each_ref().map(|p| &p[..]), 0)
+        };
+        // SAFETY: `at + 8` is within every column of `batch_cols` (`i + 8 ≤ n`, or the pad).
+        let batch = unsafe { lod(chain, &batch_cols, at) };
         let batch = batch.filter(|b| b.highest < chain.count || chain.resolve(t, b.highest));
         let (Some(b), Some(f)) = (batch, chain.fixed) else {
-            for (j, o) in dst[i..i + 8].iter_mut().enumerate() {
+            for (j, o) in dst[i..i + m].iter_mut().enumerate() {
                 *o = t.trilinear_masked(chain, lookups.get(i + j));
             }
-            i += 8;
+            i += m;
             continue;
         };
         if !std::ptr::eq(f, fixed) {
@@ -458,31 +490,45 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
         }
         let fu = _mm256_sub_ps(b.u, floor(b.u));
         let fv = _mm256_sub_ps(b.v, floor(b.v));
-        fixed_corners(&tables, b.k, fu, fv, &mut near);
+        let (nwx, nwy) = fixed_corners(&tables, b.k, fu, fv, &mut near);
         let base = fixed.texels.as_ptr();
         // SAFETY (the texel reads below): each index is `offset + row·stride + col` of a level
         // the copy holds (`k ≤ top ≤ highest < count ≤` its levels, as `resolve` keeps it), with
         // `col ≤ w − 1`, `row ≤ h − 1` (masks), and the pair's second texel at `col + 1 ≤ w`,
         // the bottom pair at `row + 1 ≤ h`: inside the level's `(w + 1)·(h + 1)` texels.
         let texels = |k: u32| unsafe { _mm_loadu_si128(base.add(k as usize).cast()) };
-        let mut out = |j: usize, c: __m128| {
-            // SAFETY: `i + j < i + 8 ≤ n ≤ dst.len()`.
-            unsafe { _mm_storeu_ps(dst.as_mut_ptr().add(i + j).cast(), c) }
+        let target: *mut [f32; 4] = if m == 8 {
+            // SAFETY: `i + 8 ≤ n ≤ dst.len()`.
+            unsafe { dst.as_mut_ptr().add(i) }
+        } else {
+            pad_out.as_mut_ptr()
+        };
+        let out = |j: usize, c: __m128| {
+            // SAFETY: `j < 8`, and `target` holds eight results (`dst[i..i + 8]` or `pad_out`).
+            unsafe { _mm_storeu_ps(target.add(j).cast(), c) }
         };
         if b.any_up {
-            fixed_corners(&tables, b.top, fu, fv, &mut far);
-            // SAFETY: eight lanes into an array of eight.
-            unsafe { _mm256_storeu_si256(wt.as_mut_ptr().cast(), weights(b.frac)) };
+            let (fwx, fwy) = fixed_corners(&tables, b.top, fu, fv, &mut far);
+            let y = _mm256_or_si256(nwy, _mm256_slli_epi32::<16>(fwy));
+            let x = _mm256_or_si256(nwx, _mm256_slli_epi32::<16>(fwx));
+            let (lo, hi) = (_mm256_unpacklo_epi32(y, x), _mm256_unpackhi_epi32(y, x));
+            // SAFETY: eight-lane stores into arrays of eight.
+            unsafe {
+                _mm256_storeu_si256(wt.as_mut_ptr().cast(), weights(b.frac));
+                _mm256_storeu_si256(packed.as_mut_ptr().cast(), _mm256_permute2x128_si256::<0x20>(lo, hi));
+                _mm256_storeu_si256(
+                    packed.as_mut_ptr().add(4).cast(),
+                    _mm256_permute2x128_si256::<0x31>(lo, hi),
+                );
+            }
             for (j, wt) in wt.iter().enumerate() {
                 let top = pair(texels(near.top[j]), texels(far.top[j]));
                 let bottom = pair(texels(near.bottom[j]), texels(far.bottom[j]));
+                let w = _mm256_set1_epi64x(packed[j] as i64);
                 // Columns along y, then the right column (the upper half of each pair) along x.
-                let col = lerp(top, bottom, pair(splat(&near.wy[j]), splat(&far.wy[j])));
-                let row = lerp(
-                    col,
-                    _mm256_shuffle_epi32::<0b01_00_11_10>(col),
-                    pair(splat(&near.wx[j]), splat(&far.wx[j])),
-                );
+                let col = lerp(top, bottom, _mm256_shuffle_epi8(w, pick_y));
+                let row =
+                    lerp(col, _mm256_shuffle_epi32::<0b01_00_11_10>(col), _mm256_shuffle_epi8(w, pick_x));
                 let (a, z) = (_mm256_castsi256_si128(row), _mm256_extracti128_si256::<1>(row));
                 out(j, float(lerp128(a, z, splat(wt))));
             }
@@ -493,10 +539,10 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
                 out(j, float(row));
             }
         }
-        i += 8;
-    }
-    for (j, o) in dst.iter_mut().enumerate().take(n).skip(full) {
-        *o = t.trilinear_masked(chain, lookups.get(j));
+        if m < 8 {
+            dst[i..i + m].copy_from_slice(&pad_out[..m]);
+        }
+        i += m;
     }
 }
 
