@@ -263,68 +263,84 @@ impl<'a> ShadeContext<'a> {
                 };
                 let (i1, span) = (i0 + len, i0..i0 + len);
                 i0 = i1;
-                let Some((sk, idx, setup)) = setups.get(run as usize) else {
-                    out[orow + span.start..orow + span.end].fill([0.0; 4]);
-                    continue;
-                };
-                let surface = &self.surfaces[*sk as usize];
-                let idx = idx.map(|i| i as usize);
-                let plane = planes.get(run as usize).and_then(Option::as_ref);
-                let batch = match (surface.material.texture, plane) {
-                    (Some(t), Some(plane)) if len > 1 => {
-                        self.maps.get(t.map as usize).map(|map| (t, map, plane))
-                    }
-                    _ => None,
-                };
-                let Some((t, map, plane)) = batch else {
-                    let m = &surface.material;
-                    if m.unlit && m.texture.is_none() && !surface.mesh.colors.is_empty() {
-                        // Vertex colours alone (`finish` for an unlit, untextured surface): the
-                        // three colours read once per run, the same arithmetic per sample.
-                        let c = &surface.mesh.colors;
-                        let cols = [c[idx[0]], c[idx[1]], c[idx[2]]];
-                        let base = m.color.extend(m.alpha);
-                        for i in span {
-                            let w = setup.weights(self.mode, ndc_x(i as u32), y);
-                            let b = base * (cols[0] * w[0] + cols[1] * w[1] + cols[2] * w[2]);
-                            out[orow + i] = premultiply(b.truncate().extend(b.w), m.alpha_mode);
+                // Whether the span is final: composited already, or opaque (which `over`
+                // leaves as it is); the rest of the row is composited span by span.
+                let span_at = orow + span.start..orow + span.end;
+                let done = 'span: {
+                    let Some((sk, idx, setup)) = setups.get(run as usize) else {
+                        // Nothing here: transparent black, or the colour it is composited over.
+                        out[orow + span.start..orow + span.end].fill(over.unwrap_or([0.0; 4]));
+                        break 'span true;
+                    };
+                    let surface = &self.surfaces[*sk as usize];
+                    let idx = idx.map(|i| i as usize);
+                    let plane = planes.get(run as usize).and_then(Option::as_ref);
+                    let batch = match (surface.material.texture, plane) {
+                        (Some(t), Some(plane)) if len > 1 => {
+                            self.maps.get(t.map as usize).map(|map| (t, map, plane))
                         }
-                        continue;
+                        _ => None,
+                    };
+                    let Some((t, map, plane)) = batch else {
+                        let m = &surface.material;
+                        if m.unlit && m.texture.is_none() && !surface.mesh.colors.is_empty() {
+                            // Vertex colours alone (`finish` for an unlit, untextured surface): the
+                            // three colours read once per run, the same arithmetic per sample.
+                            let c = &surface.mesh.colors;
+                            let cols = [c[idx[0]], c[idx[1]], c[idx[2]]];
+                            let base = m.color.extend(m.alpha);
+                            for i in span {
+                                let w = setup.weights(self.mode, ndc_x(i as u32), y);
+                                let b = base * (cols[0] * w[0] + cols[1] * w[1] + cols[2] * w[2]);
+                                out[orow + i] = premultiply(b.truncate().extend(b.w), m.alpha_mode);
+                            }
+                            break 'span false;
+                        }
+                        for i in span {
+                            let x = ndc_x(i as u32);
+                            out[orow + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
+                        }
+                        break 'span false;
+                    };
+                    // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
+                    let mut row = PlaneRow::new(plane, ndc_x(span.start as u32), y, [sx, sy]);
+                    if !row.lookups(len, t.sampler.needs_mips(), lookups) {
+                        // The plane's horizon runs through this run: the general path handles it.
+                        for i in span {
+                            let x = ndc_x(i as u32);
+                            out[orow + i] = self.shade_sample(surface, idx, setup, None, [x, y], [sx, sy]);
+                        }
+                        break 'span false;
                     }
-                    for i in span {
-                        let x = ndc_x(i as u32);
-                        out[orow + i] = self.shade_sample(surface, idx, setup, plane, [x, y], [sx, sy]);
+                    map.sample_many(&t.sampler, lookups, texels);
+                    let color = surface.material.color.extend(surface.material.alpha);
+                    let dst = &mut out[orow + span.start..orow + span.end];
+                    if surface.material.unlit && surface.mesh.colors.is_empty() {
+                        // Nothing but the texel times the material: no weights, no light.
+                        let alpha = surface.material.alpha_mode;
+                        if alpha == AlphaMode::Opaque {
+                            // `premultiply` with α = 1, which `over` leaves as it is.
+                            for (o, texel) in dst.iter_mut().zip(texels.iter()) {
+                                let mut c = color * Vec4::from_array(*texel);
+                                c.w = 1.0;
+                                *o = c.to_array();
+                            }
+                            break 'span true;
+                        }
+                        for (o, texel) in dst.iter_mut().zip(texels.iter()) {
+                            *o = premultiply(color * Vec4::from_array(*texel), alpha);
+                        }
+                        break 'span false;
                     }
-                    continue;
+                    for ((o, i), texel) in dst.iter_mut().zip(span).zip(texels.iter()) {
+                        let base = color * Vec4::from_array(*texel);
+                        *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
+                    }
+                    false
                 };
-                // Nearest and bilinear read level 0 whatever the footprint: no derivatives.
-                let mut row = PlaneRow::new(plane, ndc_x(span.start as u32), y, [sx, sy]);
-                if !row.lookups(len, t.sampler.needs_mips(), lookups) {
-                    // The plane's horizon runs through this run: the general path handles it.
-                    for i in span {
-                        let x = ndc_x(i as u32);
-                        out[orow + i] = self.shade_sample(surface, idx, setup, None, [x, y], [sx, sy]);
-                    }
-                    continue;
+                if !done && let Some(bg) = over {
+                    over_row(&mut out[span_at], bg);
                 }
-                map.sample_many(&t.sampler, lookups, texels);
-                let color = surface.material.color.extend(surface.material.alpha);
-                let dst = &mut out[orow + span.start..orow + span.end];
-                if surface.material.unlit && surface.mesh.colors.is_empty() {
-                    // Nothing but the texel times the material: no weights, no light.
-                    let alpha = surface.material.alpha_mode;
-                    for (o, texel) in dst.iter_mut().zip(texels.iter()) {
-                        *o = premultiply(color * Vec4::from_array(*texel), alpha);
-                    }
-                    continue;
-                }
-                for ((o, i), texel) in dst.iter_mut().zip(span).zip(texels.iter()) {
-                    let base = color * Vec4::from_array(*texel);
-                    *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
-                }
-            }
-            if let Some(bg) = over {
-                over_row(&mut out[orow..orow + w], bg);
             }
         }
     }

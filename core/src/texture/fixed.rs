@@ -57,6 +57,10 @@ pub(crate) struct Fixed {
     pub texels: Vec<[u16; 4]>,
     /// The levels held, from level 0 on (at least one).
     pub levels: Vec<FixedLevel>,
+    /// The same per level as 32-bit lanes for vector table lookups, made once here rather than
+    /// by every batch of lookups: width and height as floats, then `w − 1`, `h − 1`, `stride`
+    /// and `offset` as integers (their bits in the `f32`s); unused levels zero.
+    pub tables: [[f32; MAX_LEVELS]; 6],
 }
 
 /// `x ∈ [0, 1]` (clamped) to `0..=ONE`, rounded to nearest.
@@ -114,7 +118,16 @@ impl Fixed {
                 texels.extend(row.iter().chain(&row[..1]).map(|t| t.map(quantize)));
             }
         }
-        Some(Fixed { texels, levels })
+        let mut tables = [[0f32; MAX_LEVELS]; 6];
+        for (k, l) in levels.iter().enumerate() {
+            tables[0][k] = l.w as f32;
+            tables[1][k] = l.h as f32;
+            tables[2][k] = f32::from_bits(l.w - 1);
+            tables[3][k] = f32::from_bits(l.h - 1);
+            tables[4][k] = f32::from_bits(l.stride);
+            tables[5][k] = f32::from_bits(l.offset);
+        }
+        Some(Fixed { texels, levels, tables })
     }
 
     /// GL LINEAR in level `k` at `(u, v)` (`|u|, |v| < 2²²`), as [`super::sample`]'s masked

@@ -379,9 +379,6 @@ struct MaskedChain<'a> {
     size: Vec2,
     /// The last level lookups may use ([`Texture::level_count`] − 1).
     last: usize,
-    /// The texture's 15-bit copy ([`super::fixed`]), holding at least levels `0..count`, when
-    /// the trilinear filter reads it ([`MaskedChain::with_fixed`]); else the float levels.
-    fixed: Option<&'a Fixed>,
 }
 
 impl<'a> MaskedChain<'a> {
@@ -398,14 +395,7 @@ impl<'a> MaskedChain<'a> {
             return None;
         }
         let levels = [(base, Vec2::ONE); Self::MAX_LEVELS];
-        Some(MaskedChain { levels, count: 1, size: base.size, last, fixed: None })
-    }
-
-    /// Trilinear lookups through this chain read `t`'s 15-bit copy if it has one.
-    #[inline]
-    fn with_fixed(mut self, t: &'a Texture) -> Self {
-        self.fixed = t.fixed(0);
-        self
+        Some(MaskedChain { levels, count: 1, size: base.size, last })
     }
 
     /// Resolves the levels up to `k` (at most `last`); false if one is missing or cannot be
@@ -417,23 +407,62 @@ impl<'a> MaskedChain<'a> {
             self.levels[self.count] = (l, l.size / self.size);
             self.count += 1;
         }
-        if let Some(f) = self.fixed
-            && f.levels.len() < self.count
-        {
-            match t.fixed(self.count - 1) {
-                Some(f) => self.fixed = Some(f),
-                None => return false,
-            }
-        }
         k < self.count
     }
 
     /// [`Texture::lambda`], with the constants resolved.
     #[inline(always)]
     fn lambda(&self, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
-        let (x, y) = ((duv_dx * self.size).length_squared(), (duv_dy * self.size).length_squared());
-        let lambda = texture_unit_log2(x.max(y).max(0.0).sqrt());
-        if lambda > 0.0 { lambda.min(self.last as f32) } else { 0.0 }
+        lambda_of(self.size, self.last, duv_dx, duv_dy)
+    }
+}
+
+/// [`Texture::lambda`] for a level 0 of `size` and `last` the last level.
+#[inline(always)]
+fn lambda_of(size: Vec2, last: usize, duv_dx: Vec2, duv_dy: Vec2) -> f32 {
+    let (x, y) = ((duv_dx * size).length_squared(), (duv_dy * size).length_squared());
+    let lambda = texture_unit_log2(x.max(y).max(0.0).sqrt());
+    if lambda > 0.0 { lambda.min(last as f32) } else { 0.0 }
+}
+
+/// A texture's 15-bit copy ([`super::fixed`]) for a batch of trilinear lookups with `repeat`:
+/// the copy holding the levels resolved so far (level 0 at first, the whole chain once a
+/// lookup is minified), with the constants of the level of detail.
+struct FixedChain<'a> {
+    fixed: &'a Fixed,
+    /// Level 0's size.
+    size: Vec2,
+    /// The last level lookups may use ([`Texture::level_count`] − 1).
+    last: usize,
+}
+
+impl<'a> FixedChain<'a> {
+    /// `None` unless `t` has a 15-bit copy.
+    #[inline]
+    fn new(t: &'a Texture) -> Option<Self> {
+        let fixed = t.fixed(0)?;
+        let l0 = fixed.levels[0];
+        let last = t.level_count().saturating_sub(1);
+        (last < super::fixed::MAX_LEVELS).then(|| FixedChain {
+            fixed,
+            size: Vec2::new(l0.w as f32, l0.h as f32),
+            last,
+        })
+    }
+
+    /// Makes the copy hold level `k` (at most `last`); false if it cannot.
+    #[inline]
+    fn resolve(&mut self, t: &'a Texture, k: usize) -> bool {
+        if k < self.fixed.levels.len() {
+            return true;
+        }
+        match t.fixed(k.min(self.last)) {
+            Some(f) => {
+                self.fixed = f;
+                k < f.levels.len()
+            }
+            None => false,
+        }
     }
 }
 
@@ -1101,24 +1130,32 @@ impl Texture {
     /// (the same arithmetic, so the same values), else lookup by lookup.
     fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
-        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat).map(|c| c.with_fixed(self)) else {
+        if repeat && let Some(mut chain) = FixedChain::new(self) {
+            #[cfg(target_arch = "x86_64")]
+            if avx2::available() {
+                // The kernel writes every value: resized, not cleared, so only lengths `out`
+                // never had are filled first.
+                out.resize(lookups.len(), [0.0; 4]);
+                // SAFETY: the CPU has AVX2 (checked at run time).
+                unsafe { avx2::trilinear_fixed_many(self, &mut chain, lookups, out) };
+                return;
+            }
+            out.clear();
+            out.extend(lookups.iter().map(|l| self.trilinear_fixed(&mut chain, l)));
+            return;
+        }
+        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
             out.clear();
             out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
             return;
         };
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
-            // The kernels write every value: resized, not cleared, so only lengths `out` never
+            // The kernel writes every value: resized, not cleared, so only lengths `out` never
             // had are filled first.
             out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
-            unsafe {
-                if chain.fixed.is_some() {
-                    avx2::trilinear_fixed_many(self, &mut chain, lookups, out)
-                } else {
-                    avx2::trilinear_many(self, &mut chain, lookups, out)
-                }
-            };
+            unsafe { avx2::trilinear_many(self, &mut chain, lookups, out) };
             return;
         }
         out.clear();
@@ -1143,13 +1180,28 @@ impl Texture {
         if top >= chain.count && !chain.resolve(self, top) {
             return general(l);
         }
-        if let Some(f) = chain.fixed {
-            // `resolve` keeps the copy at least `count > top` levels long.
-            return f.trilinear(k, top, t, u, v);
-        }
         let ((a, _), (b, _)) = (chain.levels[k], chain.levels[top]);
         let (near, far) = bilinear_pair(&a, &b, u, v);
         if t > 0.0 { near + (far - near) * t } else { near }.to_array()
+    }
+
+    /// One lookup of [`Texture::trilinear_many`] through the 15-bit copy of `chain` (the
+    /// levels resolved as needed), or through the general (float) path when the coordinates
+    /// are too large for the masked addressing or a level is missing.
+    #[inline(always)]
+    fn trilinear_fixed<'a>(&'a self, chain: &mut FixedChain<'a>, l: Lookup) -> [f32; 4] {
+        let (u, v) = (l.uv.x, l.uv.y);
+        if !(u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0) {
+            return self.trilinear(l.uv, self.lambda(l.dx, l.dy), Wraps::from(Wrap::Repeat));
+        }
+        let lambda = lambda_of(chain.size, chain.last, l.dx, l.dy);
+        let k = lambda as usize;
+        let t = lambda - k as f32;
+        let top = k + usize::from(t > 0.0);
+        if !chain.resolve(self, top) {
+            return self.trilinear(l.uv, self.lambda(l.dx, l.dy), Wraps::from(Wrap::Repeat));
+        }
+        chain.fixed.trilinear(k, top, t, u, v)
     }
 
     /// One filtered lookup at `uv` for a pixel whose footprint has derivatives `duv_dx`, `duv_dy`
@@ -1164,11 +1216,10 @@ impl Texture {
                 let wraps = s.wraps();
                 if wraps.u == Wrap::Repeat
                     && wraps.v == Wrap::Repeat
-                    && let Some(mut chain) = MaskedChain::new(self).map(|c| c.with_fixed(self))
-                    && chain.fixed.is_some()
+                    && let Some(mut chain) = FixedChain::new(self)
                 {
                     // The 15-bit filter, as the batches read it.
-                    return self.trilinear_masked(&mut chain, Lookup { uv, dx: duv_dx, dy: duv_dy });
+                    return self.trilinear_fixed(&mut chain, Lookup { uv, dx: duv_dx, dy: duv_dy });
                 }
                 self.trilinear(uv, self.lambda(duv_dx, duv_dy), wraps)
             }
@@ -1614,12 +1665,11 @@ mod tests {
                 assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "{n}: lookup {k} {:?}", lookups.get(k));
             }
             // The 15-bit kernel against the 15-bit scalar path, the chain resolved as it goes.
-            let mut chain = MaskedChain::new(&t).expect("a power of two").with_fixed(&t);
-            assert!(chain.fixed.is_some(), "a checker of 0 and 1 has a 15-bit copy");
-            let want: Vec<[f32; 4]> = lookups.iter().map(|l| t.trilinear_masked(&mut chain, l)).collect();
+            let mut chain = FixedChain::new(&t).expect("a checker of 0 and 1 has a 15-bit copy");
+            let want: Vec<[f32; 4]> = lookups.iter().map(|l| t.trilinear_fixed(&mut chain, l)).collect();
             let mut t2 = Texture::from_level(t.levels[0].clone());
             t2.mips_on_demand();
-            let mut chain = MaskedChain::new(&t2).expect("a power of two").with_fixed(&t2);
+            let mut chain = FixedChain::new(&t2).expect("a 15-bit copy");
             let mut got = vec![[9.0; 4]; lookups.len()];
             // SAFETY: the CPU has AVX2 (checked above).
             unsafe { avx2::trilinear_fixed_many(&t2, &mut chain, &lookups, &mut got) };

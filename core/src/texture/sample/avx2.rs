@@ -16,7 +16,9 @@ use std::arch::x86_64::*;
 use glam::Vec2;
 
 use super::super::fixed;
-use super::{Fixed, Lookups, MAGIC, MaskedChain, ProbeBox, ProjectiveRow, Texture, probes_2x2_masked};
+use super::{
+    Fixed, FixedChain, Lookups, MAGIC, MaskedChain, ProbeBox, ProjectiveRow, Texture, probes_2x2_masked,
+};
 
 /// Whether this CPU runs the kernels of this module.
 #[inline]
@@ -161,7 +163,7 @@ struct Lod {
 /// `i + 8` must not exceed the length of `cols`' columns.
 #[inline]
 #[target_feature(enable = "avx2")]
-unsafe fn lod(chain: &MaskedChain<'_>, cols: &[&[f32]; 6], i: usize) -> Option<Lod> {
+unsafe fn lod(size: Vec2, last: usize, cols: &[&[f32]; 6], i: usize) -> Option<Lod> {
     let [u, v, dudx, dvdx, dudy, dvdy] = *cols;
     // SAFETY: `i + 8` is within every column (the caller's promise).
     let load = |c: &[f32]| unsafe { _mm256_loadu_ps(c.as_ptr().add(i)) };
@@ -176,7 +178,7 @@ unsafe fn lod(chain: &MaskedChain<'_>, cols: &[&[f32]; 6], i: usize) -> Option<L
         return None;
     }
     // λ as `MaskedChain::lambda`: squared lengths in level-0 texels.
-    let (sw, sh) = (_mm256_set1_ps(chain.size.x), _mm256_set1_ps(chain.size.y));
+    let (sw, sh) = (_mm256_set1_ps(size.x), _mm256_set1_ps(size.y));
     let len2 = |a: __m256, b: __m256| {
         let (a, b) = (_mm256_mul_ps(a, sw), _mm256_mul_ps(b, sh));
         _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b))
@@ -195,7 +197,7 @@ unsafe fn lod(chain: &MaskedChain<'_>, cols: &[&[f32]; 6], i: usize) -> Option<L
         _mm256_set1_epi32(0x3f80_0000),
     ));
     let l = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(mant, _mm256_set1_ps(1.0)));
-    let last = _mm256_set1_ps(chain.last as f32);
+    let last = _mm256_set1_ps(last as f32);
     let lambda = _mm256_and_ps(_mm256_min_ps(l, last), _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()));
     let k = _mm256_cvttps_epi32(lambda);
     let frac = _mm256_sub_ps(lambda, _mm256_cvtepi32_ps(k));
@@ -235,7 +237,7 @@ pub(super) unsafe fn trilinear_many<'a>(
     let mut i = 0;
     while i < full {
         // SAFETY: `i + 8 ≤ n`, the length of every column.
-        let batch = unsafe { lod(chain, &cols, i) };
+        let batch = unsafe { lod(chain.size, chain.last, &cols, i) };
         let fast = match batch {
             Some(b) if b.highest < resolved || chain.resolve(t, b.highest) => {
                 if chain.count != resolved {
@@ -333,15 +335,7 @@ impl FixedTables {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn new(f: &Fixed) -> Self {
-        let mut t = [[0f32; MaskedChain::MAX_LEVELS]; 6];
-        for (k, l) in f.levels.iter().enumerate().take(MaskedChain::MAX_LEVELS) {
-            t[0][k] = l.w as f32;
-            t[1][k] = l.h as f32;
-            t[2][k] = f32::from_bits(l.w - 1);
-            t[3][k] = f32::from_bits(l.h - 1);
-            t[4][k] = f32::from_bits(l.stride);
-            t[5][k] = f32::from_bits(l.offset);
-        }
+        let t = &f.tables;
         FixedTables {
             w: Table::new(&t[0]),
             h: Table::new(&t[1]),
@@ -407,8 +401,7 @@ fn fixed_corners(
     (wx, wy)
 }
 
-/// [`Texture::trilinear_many`] through `chain` and its 15-bit copy (`chain.fixed`; without one,
-/// lookup by lookup), eight lookups at a time, into `dst` (as long as `lookups`): the level of
+/// [`Texture::trilinear_many`] through the 15-bit copy of `chain`, eight lookups at a time, into `dst` (as long as `lookups`): the level of
 /// detail and the addressing on eight lanes as in [`trilinear_many`], then lookup by lookup
 /// both levels' top pairs in one register and their bottom pairs in another (two 16-byte reads
 /// each), and [`Fixed::trilinear`]'s lerps on sixteen 16-bit lanes (`pmulhrsw`, whose rounding
@@ -422,18 +415,13 @@ fn fixed_corners(
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn trilinear_fixed_many<'a>(
     t: &'a Texture,
-    chain: &mut MaskedChain<'a>,
+    chain: &mut FixedChain<'a>,
     lookups: &Lookups,
     dst: &mut [[f32; 4]],
 ) {
     let n = lookups.len().min(dst.len());
     let cols = lookups.columns();
-    let Some(mut fixed) = chain.fixed else {
-        for (j, o) in dst.iter_mut().enumerate().take(n) {
-            *o = t.trilinear_masked(chain, lookups.get(j));
-        }
-        return;
-    };
+    let mut fixed = chain.fixed;
     let mut tables = FixedTables::new(fixed);
     let (mut near, mut far) = (FixedCorners::ZERO, FixedCorners::ZERO);
     let mut wt = [0u32; 8];
@@ -475,17 +463,16 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
             (pad.each_ref().map(|p| &p[..]), 0)
         };
         // SAFETY: `at + 8` is within every column of `batch_cols` (`i + 8 ≤ n`, or the pad).
-        let batch = unsafe { lod(chain, &batch_cols, at) };
-        let batch = batch.filter(|b| b.highest < chain.count || chain.resolve(t, b.highest));
-        let (Some(b), Some(f)) = (batch, chain.fixed) else {
+        let batch = unsafe { lod(chain.size, chain.last, &batch_cols, at) };
+        let Some(b) = batch.filter(|b| chain.resolve(t, b.highest)) else {
             for (j, o) in dst[i..i + m].iter_mut().enumerate() {
-                *o = t.trilinear_masked(chain, lookups.get(i + j));
+                *o = t.trilinear_fixed(chain, lookups.get(i + j));
             }
             i += m;
             continue;
         };
-        if !std::ptr::eq(f, fixed) {
-            fixed = f;
+        if !std::ptr::eq(chain.fixed, fixed) {
+            fixed = chain.fixed;
             tables = FixedTables::new(fixed);
         }
         let fu = _mm256_sub_ps(b.u, floor(b.u));
@@ -493,7 +480,7 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
         let (nwx, nwy) = fixed_corners(&tables, b.k, fu, fv, &mut near);
         let base = fixed.texels.as_ptr();
         // SAFETY (the texel reads below): each index is `offset + row·stride + col` of a level
-        // the copy holds (`k ≤ top ≤ highest < count ≤` its levels, as `resolve` keeps it), with
+        // the copy holds (`k ≤ top ≤ highest <` its level count, which `resolve` checked), with
         // `col ≤ w − 1`, `row ≤ h − 1` (masks), and the pair's second texel at `col + 1 ≤ w`,
         // the bottom pair at `row + 1 ≤ h`: inside the level's `(w + 1)·(h + 1)` texels.
         let texels = |k: u32| unsafe { _mm_loadu_si128(base.add(k as usize).cast()) };
