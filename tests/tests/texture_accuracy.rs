@@ -446,9 +446,16 @@ fn magnified_texels_nearest_exact_bilinear_smooth_anisotropic_exact_inside() {
     assert_eq!(violations, 0);
     assert!(max_step < 0.011, "bilinear is not smooth: a step of {max_step}");
     assert!(nearest_step > 0.79, "{nearest_step}");
-    // Trilinear when only magnified is bilinear on level 0, bit for bit, and builds no chain.
-    let bits = |k: usize| img(k).pixels.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(2), bits(1), "magnified trilinear differs from bilinear");
+    // Trilinear when only magnified is bilinear on level 0 (read from the map's 15-bit copy, so
+    // to within its bound of the float bilinear, not bit for bit), and builds no chain.
+    let worst = img(2)
+        .pixels
+        .iter()
+        .flatten()
+        .zip(img(1).pixels.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    assert!(worst <= 2e-4, "magnified trilinear is off bilinear by {worst}");
     for (k, (p, _)) in frames.iter().enumerate() {
         assert_eq!(p.mip_chains_built(), 0, "{}", FILTERS[k]);
     }

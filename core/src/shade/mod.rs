@@ -318,7 +318,10 @@ impl<'a> ShadeContext<'a> {
                     if surface.material.unlit && surface.mesh.colors.is_empty() {
                         // Nothing but the texel times the material: no weights, no light.
                         let alpha = surface.material.alpha_mode;
-                        if alpha == AlphaMode::Opaque {
+                        // Blending an opaque map under an opaque material: every sample's alpha is
+                        // 1 to rounding, above `premultiply`'s threshold, so it is opaque too.
+                        let opaque_blend = alpha == AlphaMode::Blend && color.w >= 1.0 && map.is_opaque();
+                        if alpha == AlphaMode::Opaque || opaque_blend {
                             // `premultiply` with α = 1, which `over` leaves as it is.
                             for (o, texel) in dst.iter_mut().zip(texels.iter()) {
                                 let mut c = color * Vec4::from_array(*texel);

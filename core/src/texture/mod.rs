@@ -106,6 +106,8 @@ pub struct Texture {
     /// The 15-bit copy of `levels` and `built`, made by the first minified trilinear lookup of
     /// an on-demand chain.
     fixed_all: OnceLock<Option<fixed::Fixed>>,
+    /// Whether every given texel's alpha is exactly 1 ([`Texture::is_opaque`]), found once.
+    opaque: OnceLock<bool>,
 }
 
 impl Texture {
@@ -125,6 +127,7 @@ impl Texture {
             built: OnceLock::new(),
             fixed_given: OnceLock::new(),
             fixed_all: OnceLock::new(),
+            opaque: OnceLock::new(),
         }
     }
 
@@ -159,6 +162,14 @@ impl Texture {
     fn forget_copies(&mut self) {
         self.fixed_given = OnceLock::new();
         self.fixed_all = OnceLock::new();
+        self.opaque = OnceLock::new();
+    }
+
+    /// Whether every texel of the given levels has alpha exactly 1, so that every filtered
+    /// lookup's alpha is 1 to rounding (a built level averages level 0's texels). Found by the
+    /// first call.
+    pub fn is_opaque(&self) -> bool {
+        *self.opaque.get_or_init(|| self.levels.iter().all(|l| l.texels.iter().all(|t| t[3] == 1.0)))
     }
 
     /// The 15-bit copy ([`fixed`]) holding at least levels `0..=k`, made the first time it is

@@ -1766,6 +1766,15 @@ mod tests {
     }
 
     #[test]
+    fn opaque_means_every_given_alpha_is_one() {
+        let mut t = checker(8, 2);
+        assert!(t.is_opaque());
+        t.levels[0].texels[5][3] = 0.999;
+        t.build_mips();
+        assert!(!t.is_opaque(), "rebuilding forgets the answer");
+    }
+
+    #[test]
     fn a_magnified_trilinear_lookup_copies_level_0_alone() {
         let mut t = checker(64, 4);
         t.levels.truncate(1);
