@@ -193,8 +193,12 @@ impl TriSetup {
             };
             let p0w = xy(0, [0.0, 0.0]);
             let (e1w, e2w) = (xy(1, p0w), xy(2, p0w));
-            // Everything above is scaled by w_0 w_1 w_2; area by its square.
-            let extent = e1w[0].abs().max(e1w[1].abs()).max(e2w[0].abs()).max(e2w[1].abs());
+            // Everything above is scaled by w_0 w_1 w_2; area by its square. The extent is a
+            // plain maximum (no NaN handling): when the test below passes, the area is finite,
+            // so every coordinate is (a NaN or an infinity in one makes the area NaN or
+            // infinite), and then it is `f64::max`'s.
+            let max = |a: f64, b: f64| if a > b { a } else { b };
+            let extent = max(max(e1w[0].abs(), e1w[1].abs()), max(e2w[0].abs(), e2w[1].abs()));
             let area_w = e1w[0] * e2w[1] - e1w[1] * e2w[0];
             if extent < SMALL_NDC as f64 * wp && area_w != 0.0 && area_w.is_finite() {
                 let inv = 1.0 / (wp * area_w);
@@ -258,6 +262,27 @@ impl TriSetup {
                     [1.0 / 3.0; 3]
                 }
             }
+        }
+    }
+
+    /// [`TriSetup::weights`] along the row of samples at NDC height `y`, for samples of a run
+    /// (see [`RowWeights`]).
+    #[inline(always)]
+    pub fn row(&self, mode: Mode, y: f64) -> RowWeights<'_> {
+        match (mode, &self.kind) {
+            (Mode::Perspective, &Kind::Small { p0, e1, e2, inv_area, q }) => {
+                let dy = (y - p0[1]) as f32;
+                RowWeights::Small(SmallRow {
+                    p0x: p0[0],
+                    e1y: e1[1],
+                    e2y: e2[1],
+                    dy_e2x: dy * e2[0],
+                    e1x_dy: e1[0] * dy,
+                    inv_area,
+                    q,
+                })
+            }
+            _ => RowWeights::Other { setup: self, mode, y },
         }
     }
 
@@ -380,6 +405,65 @@ impl TriSetup {
             return beta;
         }
         affine_clipped(g.clip, x, y).map(|w| w.map(|v| v as f32)).unwrap_or(beta)
+    }
+}
+
+/// [`TriSetup::weights`] of one setup at a fixed NDC height: what a run of samples along a row
+/// evaluates per sample.
+#[derive(Debug, Clone, Copy)]
+pub enum RowWeights<'a> {
+    /// Perspective-correct weights of a small triangle, its row-constant terms done.
+    Small(SmallRow),
+    /// Any other case: the setup's own weights at (x, y).
+    Other {
+        /// The setup.
+        setup: &'a TriSetup,
+        /// Interpolation mode.
+        mode: Mode,
+        /// NDC height of the row.
+        y: f64,
+    },
+}
+
+/// The small path's perspective weights at a fixed height `y`: [`TriSetup::perspective`] with
+/// the products of `dy = (y − p0y) as f32` done once. Each is the same operation on the same
+/// operands, so the weights are the same bits as per-sample [`TriSetup::weights`] gives.
+#[derive(Debug, Clone, Copy)]
+pub struct SmallRow {
+    p0x: f64,
+    e1y: f32,
+    e2y: f32,
+    /// `dy · e2x`.
+    dy_e2x: f32,
+    /// `e1x · dy`.
+    e1x_dy: f32,
+    inv_area: f32,
+    q: [f32; 3],
+}
+
+impl SmallRow {
+    /// The weights at NDC x (on the row's height).
+    #[inline(always)]
+    pub fn at(&self, x: f64) -> [f32; 3] {
+        let dx = (x - self.p0x) as f32;
+        let l1 = (dx * self.e2y - self.dy_e2x) * self.inv_area;
+        let l2 = (self.e1x_dy - self.e1y * dx) * self.inv_area;
+        let l = [1.0 - l1 - l2, l1, l2];
+        let q = self.q;
+        let b = [l[0] * q[0], l[1] * q[1], l[2] * q[2]];
+        let r = 1.0 / (b[0] + b[1] + b[2]);
+        if r.is_finite() { [b[0] * r, b[1] * r, b[2] * r] } else { l }
+    }
+}
+
+impl RowWeights<'_> {
+    /// The weights at NDC x (on the row's height).
+    #[inline(always)]
+    pub fn at(&self, x: f64) -> [f32; 3] {
+        match self {
+            RowWeights::Small(s) => s.at(x),
+            RowWeights::Other { setup, mode, y } => setup.weights(*mode, x, *y),
+        }
     }
 }
 
@@ -578,6 +662,26 @@ mod tests {
             (uv, dx, dy),
             (glam::Vec2::new(2.0, 0.0), glam::Vec2::new(4.0, 0.0), glam::Vec2::new(-8.0, 0.0))
         );
+    }
+
+    #[test]
+    fn row_weights_are_the_weights() {
+        let small = [
+            Vec4::new(0.30, 0.20, 0.5, 1.0),
+            Vec4::new(0.64, 0.40, 0.9, 2.0),
+            Vec4::new(0.93, 0.66, 2.0, 3.0),
+        ];
+        for c in [tri(), small] {
+            let s = TriSetup::new(c);
+            for mode in [Mode::Perspective, Mode::Affine, Mode::Flat] {
+                for y in [0.205, 0.2, -0.3] {
+                    let row = s.row(mode, y);
+                    for x in [0.31, 0.305, 0.1, -0.7] {
+                        assert_eq!(row.at(x).map(f32::to_bits), s.weights(mode, x, y).map(f32::to_bits));
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
 use crate::texture::{Lookups, Sampler, Texture};
-use interp::{Mode, Plane2, PlaneRow, TriSetup};
+use interp::{Mode, Plane2, PlaneRow, RowWeights, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
 /// A material, resolved for shading.
@@ -129,13 +129,24 @@ pub struct ShadeScratch {
     ids: Vec<u32>,
     /// Per row of the tile, whether one id covers all of it.
     uniform: Vec<bool>,
-    setups: Vec<(u32, [u32; 3], TriSetup)>,
+    setups: Vec<RunSetup>,
     tris: Vec<(u32, [u32; 3])>,
     clips: Vec<[Vec4; 3]>,
+    /// Per run of a tile of vertex colours alone, its triangle's three colours.
+    cols: Vec<[Vec4; 3]>,
     planes: Vec<Option<Plane2>>,
     lookups: Lookups,
     texels: Vec<[f32; 4]>,
+    /// A run of a recently seen triangle per `id % RECENT` (possibly stale, from an earlier
+    /// tile: checked against `ids` before use).
+    recent: Vec<u32>,
 }
+
+/// A run's surface, vertex indices and setup.
+type RunSetup = (u32, [u32; 3], TriSetup);
+
+/// Entries of [`ShadeScratch::recent`] (a power of two).
+const RECENT: usize = 1024;
 
 impl<'a> ShadeContext<'a> {
     /// The index of the surface holding triangle `id`.
@@ -163,68 +174,88 @@ impl<'a> ShadeContext<'a> {
             }
             return;
         }
-        // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle.
-        let ShadeScratch { slot, ids, uniform, setups, tris, clips, planes, lookups, texels } = scratch;
+        // 1. Runs: `slot[k]` is the run of sample k; `ids[run]` its triangle. A triangle's
+        // samples are one run wherever they are in the tile: a sample of the triangle of the
+        // sample before it continues that run, any other finds its triangle's run, if it has
+        // one, in `recent` (the mesh's neighbours have nearby ids, so it seldom misses). Each
+        // triangle is then set up once per tile, not once per piece of it.
+        let ShadeScratch { slot, ids, uniform, setups, tris, clips, cols, planes, lookups, texels, recent } =
+            scratch;
         slot.clear();
+        slot.resize(vis.ids.len(), u32::MAX);
         ids.clear();
         uniform.clear();
-        // A run continues to the right, or straight down from the row above.
+        recent.resize(RECENT, u32::MAX);
+        let recent: &mut [u32; RECENT] = (&mut recent[..]).try_into().expect("resized to RECENT");
         let mut last = EMPTY;
-        for (j, line) in vis.ids.chunks_exact(w).enumerate() {
-            // A row of one id (inside a large triangle, or empty) continuing the run it starts
-            // with is one slot throughout: found with a test that compiles to vectors.
+        let mut last_run = u32::MAX;
+        let mut run_of = |id: u32, ids: &mut Vec<u32>| -> u32 {
+            if id == last {
+                return last_run;
+            }
+            last = id;
+            let r = &mut recent[id as usize % RECENT];
+            if ids.get(*r as usize) != Some(&id) {
+                *r = ids.len() as u32;
+                ids.push(id);
+            }
+            last_run = *r;
+            *r
+        };
+        for (line, sl) in vis.ids.chunks_exact(w).zip(slot.chunks_exact_mut(w)) {
+            // A row of one id (inside a large triangle, or empty) is one slot throughout:
+            // found with a test that compiles to vectors.
             let id0 = line[0];
             let one = line.iter().fold(0, |acc, &x| acc | (x ^ id0)) == 0;
             uniform.push(one);
-            if one && (id0 == EMPTY || id0 == last) {
-                let s = if id0 == EMPTY { u32::MAX } else { ids.len() as u32 - 1 };
-                slot.extend(std::iter::repeat_n(s, w));
+            if one {
+                if id0 != EMPTY {
+                    sl.fill(run_of(id0, ids));
+                }
                 continue;
             }
-            for (i, &id) in line.iter().enumerate() {
-                let k = j * w + i;
-                let s = if id == EMPTY {
-                    u32::MAX
-                } else if id == last {
-                    ids.len() as u32 - 1
-                } else if k >= w && vis.ids[k - w] == id {
-                    last = EMPTY;
-                    slot[k - w]
-                } else {
-                    ids.push(id);
-                    last = id;
-                    ids.len() as u32 - 1
-                };
-                slot.push(s);
+            for (&id, s) in line.iter().zip(sl.iter_mut()) {
+                if id != EMPTY {
+                    *s = run_of(id, ids);
+                }
             }
         }
-        // 2. One setup per run. Gathering the indices, then the vertices, then setting up, each
-        // in a loop of its own, keeps the (cache-missing) loads independent of the setups' long
-        // dependent chains, so many of them are in flight at once.
+        // 2. One setup per run. Gathering the indices, then the vertices (and colours), then
+        // setting up, each in a loop of its own, keeps the (cache-missing) loads independent of
+        // the setups' long dependent chains, so many of them are in flight at once.
         setups.clear();
         tris.clear();
         let mut sk = 0usize;
         let mut s_lo = self.surfaces[0].first_id;
         let mut s_hi = self.surfaces.get(1).map_or(u32::MAX, |s| s.first_id);
-        for &id in ids.iter() {
+        let mut indices: &[u32] = &self.surfaces[0].mesh.indices;
+        tris.extend(ids.iter().map(|&id| {
             if id < s_lo || id >= s_hi {
                 sk = self.surface_of(id);
                 s_lo = self.surfaces[sk].first_id;
                 s_hi = self.surfaces.get(sk + 1).map_or(u32::MAX, |s| s.first_id);
+                indices = &self.surfaces[sk].mesh.indices;
             }
             let t = (id - s_lo) as usize;
-            let ix = &self.surfaces[sk].mesh.indices[3 * t..3 * t + 3];
-            tris.push((sk as u32, [ix[0], ix[1], ix[2]]));
+            let ix = &indices[3 * t..3 * t + 3];
+            (sk as u32, [ix[0], ix[1], ix[2]])
+        }));
+        // The vertices of `idx` in a per-vertex array of surface `sk`.
+        let gather = |v: for<'s> fn(&'s Surface<'a>) -> &'s [Vec4], (sk, idx): (u32, [u32; 3])| {
+            let v = v(&self.surfaces[sk as usize]);
+            [v[idx[0] as usize], v[idx[1] as usize], v[idx[2] as usize]]
+        };
+        let colours_alone = self.surfaces.iter().all(Self::colours_alone);
+        cols.clear();
+        if colours_alone {
+            cols.extend(tris.iter().map(|&t| gather(|s| &s.mesh.colors, t)));
         }
         clips.clear();
         // Flat weights are constant and an unlit surface is not lit from either side: such a
         // surface's triangles need no setup at all.
         let needs_setup = |sk: u32| !(self.mode == Mode::Flat && self.surfaces[sk as usize].material.unlit);
         if (0..self.surfaces.len() as u32).any(needs_setup) {
-            clips.extend(tris.iter().map(|&(sk, idx)| {
-                let clip = self.surfaces[sk as usize].clip;
-                [clip[idx[0] as usize], clip[idx[1] as usize], clip[idx[2] as usize]]
-            }));
+            clips.extend(tris.iter().map(|&t| gather(|s| s.clip, t)));
             setups.extend(tris.iter().zip(clips.iter()).map(|(&(sk, idx), &c)| {
                 (sk, idx, if needs_setup(sk) { TriSetup::new(c) } else { TriSetup::unused() })
             }));
@@ -243,16 +274,43 @@ impl<'a> ShadeContext<'a> {
                 Plane2::new(setup, [uv(idx[0]), uv(idx[1]), uv(idx[2])])
             })
         }));
+        let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
+        if colours_alone {
+            let out = TileOut { buf: out, stride, over };
+            self.shade_colours(vis.rect, [sx, sy], slot, uniform, (setups, cols), out);
+            return;
+        }
+        let out = TileOut { buf: out, stride, over };
+        self.shade_runs(vis.rect, [sx, sy], (slot, uniform), (setups, planes), (lookups, texels), out);
+    }
+
+    /// Pass 3 of [`ShadeContext::shade_tile`], the general one: each row's runs with their
+    /// setups and texture-coordinate planes.
+    #[allow(clippy::type_complexity)]
+    fn shade_runs(
+        &self,
+        r: crate::raster::TileRect,
+        [sx, sy]: [f64; 2],
+        (slot, uniform): (&[u32], &[bool]),
+        (setups, planes): (&[RunSetup], &[Option<Plane2>]),
+        (lookups, texels): (&mut Lookups, &mut Vec<[f32; 4]>),
+        out: TileOut<'_>,
+    ) {
+        let (w, stride, over) = (r.w as usize, out.stride, out.over);
+        let out = out.buf;
         // 3. Shade, run by run along each row. A run of a textured triangle whose coordinates
         // are planes looks its texels up in one batch first (see [`Texture::sample_many`]): a
         // tight loop whose fetches are independent, so their cache misses overlap.
-        let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         let ndc_x = |i: u32| (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
         for j in 0..r.h {
             let y = 1.0 - (r.y0 + j) as f64 * sy - 0.5 * sy;
             let row = (j * r.w) as usize;
             let orow = j as usize * stride;
             let line = &slot[row..row + w];
+            // The row's samples from the first span that is not final to the end of the last
+            // one: what `over` composites once the row is done (the final spans between are
+            // opaque, which it leaves as they are).
+            let (mut lo, mut hi) = (w, 0);
             let mut i0 = 0usize;
             while i0 < w {
                 let run = line[i0];
@@ -263,14 +321,12 @@ impl<'a> ShadeContext<'a> {
                 };
                 let (i1, span) = (i0 + len, i0..i0 + len);
                 i0 = i1;
-                // Whether the span is final: composited already, or opaque (which `over`
-                // leaves as it is); the rest of the row is composited span by span.
-                let span_at = orow + span.start..orow + span.end;
+                // Whether the span is final: opaque, so that `over` would leave it as it is.
+                let (start, end) = (span.start, span.end);
                 let done = 'span: {
                     let Some((sk, idx, setup)) = setups.get(run as usize) else {
-                        // Nothing here: transparent black, or the colour it is composited over.
-                        out[orow + span.start..orow + span.end].fill(over.unwrap_or([0.0; 4]));
-                        break 'span true;
+                        out[orow + span.start..orow + span.end].fill([0.0; 4]);
+                        break 'span false;
                     };
                     let surface = &self.surfaces[*sk as usize];
                     let idx = idx.map(|i| i as usize);
@@ -341,9 +397,75 @@ impl<'a> ShadeContext<'a> {
                     }
                     false
                 };
-                if !done && let Some(bg) = over {
-                    over_row(&mut out[span_at], bg);
+                if !done {
+                    (lo, hi) = (lo.min(start), end);
                 }
+            }
+            if let Some(bg) = over
+                && lo < hi
+            {
+                over_row(&mut out[orow + lo..orow + hi], bg);
+            }
+        }
+    }
+
+    /// Whether a surface's colour is its vertex colours alone (times the material): unlit and
+    /// untextured, with colours.
+    fn colours_alone(s: &Surface<'_>) -> bool {
+        s.material.unlit && s.material.texture.is_none() && !s.mesh.colors.is_empty()
+    }
+
+    /// Pass 3 of [`ShadeContext::shade_tile`] for a tile whose every surface is
+    /// [`ShadeContext::colours_alone`], with each run's setup and colours: the general pass's
+    /// vertex-colour branch without the per-run tests of the others, the weights' row-constant
+    /// terms done once per run ([`TriSetup::row`]) and the alpha mode's test once per run. The
+    /// same operations per sample, so the same colours.
+    fn shade_colours(
+        &self,
+        r: crate::raster::TileRect,
+        [sx, sy]: [f64; 2],
+        slot: &[u32],
+        uniform: &[bool],
+        (setups, cols): (&[RunSetup], &[[Vec4; 3]]),
+        out: TileOut<'_>,
+    ) {
+        let w = r.w as usize;
+        let ndc_x = |i: u32| (r.x0 + i) as f64 * sx + 0.5 * sx - 1.0;
+        for (j, (line, &one)) in slot.chunks_exact(w).zip(uniform).enumerate() {
+            let y = 1.0 - (r.y0 + j as u32) as f64 * sy - 0.5 * sy;
+            let dst_row = &mut out.buf[j * out.stride..j * out.stride + w];
+            let mut i0 = 0usize;
+            while i0 < w {
+                let run = line[i0];
+                let len = if one { w } else { line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0) };
+                let dst = &mut dst_row[i0..i0 + len];
+                let x0 = i0 as u32;
+                i0 += len;
+                let (Some((sk, _, setup)), Some(cols)) = (setups.get(run as usize), cols.get(run as usize))
+                else {
+                    dst.fill([0.0; 4]);
+                    continue;
+                };
+                let m = &self.surfaces[*sk as usize].material;
+                let base = m.color.extend(m.alpha);
+                let colour = |w: [f32; 3]| base * (cols[0] * w[0] + cols[1] * w[1] + cols[2] * w[2]);
+                // One loop per alpha mode, for the common weights (and one for any other).
+                let row = setup.row(self.mode, y);
+                macro_rules! fill {
+                    ($weights:expr, $alpha:expr) => {
+                        for (i, o) in (x0..).zip(dst.iter_mut()) {
+                            *o = premultiply(colour($weights(ndc_x(i))), $alpha);
+                        }
+                    };
+                }
+                match (row, m.alpha_mode) {
+                    (RowWeights::Small(row), AlphaMode::Opaque) => fill!(|x| row.at(x), AlphaMode::Opaque),
+                    (RowWeights::Small(row), AlphaMode::Blend) => fill!(|x| row.at(x), AlphaMode::Blend),
+                    (row, alpha) => fill!(|x| row.at(x), alpha),
+                }
+            }
+            if let Some(bg) = out.over {
+                over_row(dst_row, bg);
             }
         }
     }
