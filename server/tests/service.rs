@@ -1,10 +1,10 @@
-//! The service's operations side, in-process: metrics, the OpenAPI description, the request
-//! log, JSON answers with every output, uploads, and graceful shutdown (over a real loopback
-//! socket, served by `serve_until` in this process).
+//! The service's operations side, in-process: metrics, the OpenAPI description, JSON answers
+//! with every output, uploads, and graceful shutdown (over a real loopback socket, served by
+//! `serve_until` in this process). The request log has a test binary of its own
+//! (`request_log.rs`).
 
 mod common;
 
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use axum::http::{StatusCode, header};
@@ -197,49 +197,6 @@ async fn openapi_describes_every_route_of_the_contract_that_exists() {
 }
 
 /// A `tracing` writer into a shared buffer.
-#[derive(Clone, Default)]
-struct Captured(Arc<Mutex<Vec<u8>>>);
-
-impl std::io::Write for Captured {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.0.lock().unwrap().extend_from_slice(buf);
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
-#[tokio::test]
-async fn every_request_is_one_log_line_with_route_status_ms_and_pixels() {
-    let captured = Captured::default();
-    let writer = captured.clone();
-    let subscriber = tracing_subscriber::fmt()
-        .with_writer(move || writer.clone())
-        .with_ansi(false)
-        .with_max_level(tracing::Level::INFO)
-        .finish();
-    // This test's runtime is single-threaded: the middleware runs on this thread.
-    let _guard = tracing::subscriber::set_default(subscriber);
-    assert_eq!(send(state(), post_json("/v1/render", SMALL)).await.0, StatusCode::OK);
-    assert_eq!(send(state(), post_json("/v1/render", "{")).await.0, StatusCode::BAD_REQUEST);
-    assert_eq!(send(state(), get("/healthz")).await.0, StatusCode::OK);
-    let text = String::from_utf8(captured.0.lock().unwrap().clone()).unwrap();
-    let lines: Vec<&str> = text.lines().filter(|l| l.contains("tessel::request")).collect();
-    assert_eq!(lines.len(), 3, "{text}");
-    let field = |line: &str, name: &str| -> String {
-        let at = line.find(&format!(" {name}=")).unwrap_or_else(|| panic!("no {name} in {line}"));
-        line[at + name.len() + 2..].split(' ').next().unwrap().to_owned()
-    };
-    assert_eq!(field(lines[0], "route"), "/v1/render");
-    assert_eq!(field(lines[0], "method"), "POST");
-    assert_eq!(field(lines[0], "status"), "200");
-    assert_eq!(field(lines[0], "pixels"), "768", "32 × 24");
-    assert!(field(lines[0], "ms").parse::<f64>().unwrap() > 0.0);
-    assert_eq!((field(lines[1], "status").as_str(), field(lines[1], "pixels").as_str()), ("400", "0"));
-    assert_eq!(field(lines[2], "route"), "/healthz");
-}
-
 #[tokio::test]
 async fn json_answers_carry_every_output_with_depth_as_16_bit_png() {
     let scene = tessel_server::cli::DEFAULT_SCENE;
