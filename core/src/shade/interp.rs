@@ -524,6 +524,11 @@ mod tests {
         [Vec4::new(-1.0, -1.0, 0.0, 1.0), Vec4::new(2.0, -2.0, 1.0, 2.0), Vec4::new(0.0, 3.0, 2.0, 3.0)]
     }
 
+    /// A triangle small enough for the small (f32) setup.
+    fn small_tri() -> [Vec4; 3] {
+        [Vec4::new(0.30, 0.20, 0.5, 1.0), Vec4::new(0.64, 0.40, 0.9, 2.0), Vec4::new(0.93, 0.66, 2.0, 3.0)]
+    }
+
     #[test]
     fn weights_reproduce_the_vertices() {
         let s = TriSetup::new(tri());
@@ -550,11 +555,7 @@ mod tests {
     #[test]
     fn small_and_general_paths_agree() {
         // A small triangle far from the centre, with very different depths per vertex.
-        let c = [
-            Vec4::new(0.30, 0.20, 0.5, 1.0),
-            Vec4::new(0.64, 0.40, 0.9, 2.0),
-            Vec4::new(0.93, 0.66, 2.0, 3.0),
-        ];
+        let c = small_tri();
         let small = TriSetup::new(c);
         assert!(matches!(small.kind, Kind::Small { .. }));
         let h = |v: Vec4| DVec3::new(v.x as f64, v.y as f64, v.w as f64);
@@ -574,11 +575,7 @@ mod tests {
     #[test]
     fn derivatives_match_central_differences() {
         let h = 1e-4;
-        let small = [
-            Vec4::new(0.30, 0.20, 0.5, 1.0),
-            Vec4::new(0.64, 0.40, 0.9, 2.0),
-            Vec4::new(0.93, 0.66, 2.0, 3.0),
-        ];
+        let small = small_tri();
         for c in [tri(), small] {
             let s = TriSetup::new(c);
             for mode in [Mode::Perspective, Mode::Affine] {
@@ -601,11 +598,7 @@ mod tests {
 
     #[test]
     fn plane_matches_the_weights_and_their_derivatives() {
-        let small = [
-            Vec4::new(0.30, 0.20, 0.5, 1.0),
-            Vec4::new(0.64, 0.40, 0.9, 2.0),
-            Vec4::new(0.93, 0.66, 2.0, 3.0),
-        ];
+        let small = small_tri();
         let uv = [glam::Vec2::new(0.0, 0.0), glam::Vec2::new(4.0, -1.0), glam::Vec2::new(-2.0, 3.0)];
         for c in [tri(), small] {
             let s = TriSetup::new(c);
@@ -666,11 +659,7 @@ mod tests {
 
     #[test]
     fn row_weights_are_the_weights() {
-        let small = [
-            Vec4::new(0.30, 0.20, 0.5, 1.0),
-            Vec4::new(0.64, 0.40, 0.9, 2.0),
-            Vec4::new(0.93, 0.66, 2.0, 3.0),
-        ];
+        let small = small_tri();
         for c in [tri(), small] {
             let s = TriSetup::new(c);
             for mode in [Mode::Perspective, Mode::Affine, Mode::Flat] {

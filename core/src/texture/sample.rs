@@ -1125,9 +1125,10 @@ impl Texture {
         }
     }
 
-    /// [`Texture::trilinear`] at each lookup's level of detail, into `out`: through a
-    /// [`MaskedChain`] when the wrap is `repeat` on both axes and every level is a power of two
-    /// (the same arithmetic, so the same values), else lookup by lookup.
+    /// The trilinear filter at each lookup's level of detail, into `out`: with `repeat` on both
+    /// axes through the 15-bit copy ([`FixedChain`]) when the map has one, else through a
+    /// [`MaskedChain`] when every level is a power of two ([`Texture::trilinear`]'s arithmetic,
+    /// so its values), else [`Texture::trilinear`] lookup by lookup.
     fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
         if repeat && let Some(mut chain) = FixedChain::new(self) {
