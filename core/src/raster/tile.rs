@@ -164,16 +164,68 @@ pub fn raster(t: &Tri, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
     let w = rect.w as usize;
     match t.shape {
         Shape::Small(s) => raster_small(t, s, rect, depth, ids),
-        Shape::Big { x, y } => spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
-            let row = (j - rect.y0) as usize * w;
-            let (a, b, k0) = (row + (a - rect.x0) as usize, row + (b - rect.x0) as usize, (a - x0) as i32);
-            // Branch-free, so that it runs several samples at a time.
-            for (k, (d, id)) in depth[a..=b].iter_mut().zip(&mut ids[a..=b]).enumerate() {
-                let z = (zrow + t.dzdx * (k0 + k as i32) as f32).clamp(0.0, 1.0);
-                let nearer = z < *d;
-                *d = if nearer { z } else { *d };
-                *id = if nearer { t.id } else { *id };
-            }
-        }),
+        Shape::Big { x, y } => {
+            #[cfg(target_arch = "x86_64")]
+            let avx2 = std::is_x86_feature_detected!("avx2");
+            spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
+                let row = (j - rect.y0) as usize * w;
+                let (a, b, k0) =
+                    (row + (a - rect.x0) as usize, row + (b - rect.x0) as usize, (a - x0) as i32);
+                let (depth, ids) = (&mut depth[a..=b], &mut ids[a..=b]);
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU has AVX2 (checked at run time).
+                    unsafe { span_avx2(t, zrow, k0, depth, ids) };
+                    return;
+                }
+                span(t, zrow, k0, depth, ids);
+            })
+        }
     }
+}
+
+/// The depth test along one span of a big triangle: sample `k` of `depth` and `ids` is column
+/// `k0 + k` of the triangle's box, at depth `zrow + dzdx·(k0 + k)` clamped to [0, 1].
+#[inline(always)]
+fn span(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
+    for (k, (d, id)) in depth.iter_mut().zip(ids).enumerate() {
+        let z = (zrow + t.dzdx * (k0 + k as i32) as f32).clamp(0.0, 1.0);
+        let nearer = z < *d;
+        *d = if nearer { z } else { *d };
+        *id = if nearer { t.id } else { *id };
+    }
+}
+
+/// [`span`] eight samples at a time (the same operations, so the same depths and ids; the
+/// clamp's operands are ordered so that NaN stays NaN and −0 stays −0, as `f32::clamp` has it),
+/// the last `len mod 8` through [`span`].
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn span_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
+    use std::arch::x86_64::*;
+    let n = depth.len().min(ids.len());
+    let full = n / 8 * 8;
+    let (zr, dz) = (_mm256_set1_ps(zrow), _mm256_set1_ps(t.dzdx));
+    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+    let id = _mm256_castsi256_ps(_mm256_set1_epi32(t.id as i32));
+    let mut col = _mm256_add_epi32(_mm256_set1_epi32(k0), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    let eight = _mm256_set1_epi32(8);
+    let (dp, ip) = (depth.as_mut_ptr(), ids.as_mut_ptr().cast::<f32>());
+    for i in (0..full).step_by(8) {
+        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
+        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
+        col = _mm256_add_epi32(col, eight);
+        // SAFETY: `i + 8 ≤ full ≤` both lengths.
+        unsafe {
+            let d = _mm256_loadu_ps(dp.add(i));
+            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
+            _mm256_storeu_ps(dp.add(i), _mm256_blendv_ps(d, z, nearer));
+            let old = _mm256_loadu_ps(ip.add(i));
+            _mm256_storeu_ps(ip.add(i), _mm256_blendv_ps(old, id, nearer));
+        }
+    }
+    span(t, zrow, k0 + full as i32, &mut depth[full..], &mut ids[full..]);
 }

@@ -41,6 +41,8 @@
 //! index is wrapped into its level and fetched with a checked read, so nothing indexes out of
 //! bounds and no lookup turns finite texels into NaN.
 
+use std::ops::Range;
+
 use glam::{DVec3, Vec2, Vec4};
 
 use super::fixed::Fixed;
@@ -876,35 +878,46 @@ impl Lookups {
         self.project_with(row, n, derivatives)
     }
 
-    /// [`Lookups::project`] as plain arithmetic (each sample's `p` computed from `at`, not
-    /// summed, so the loop has no carried dependency and compiles to vectors; the AVX2 build
-    /// of it does the same operations, so it gives the same values).
+    /// [`Lookups::project`] as plain arithmetic (the AVX2 build does the same operations on
+    /// vectors, so it gives the same values).
     #[inline(always)]
     fn project_with(&mut self, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
-        let [u, v, dudx, dvdx, dudy, dvdy] = self.resize(n);
-        let (u, v) = (&mut u[..n], &mut v[..n]);
-        let (dudx, dvdx, dudy, dvdy) = (&mut dudx[..n], &mut dvdx[..n], &mut dudy[..n], &mut dvdy[..n]);
-        let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
-        let mut ok = true;
-        for k in 0..n {
-            let kf = k as f64;
-            let (px, py, pz) = (a.x + s.x * kf, a.y + s.y * kf, a.z + s.z * kf);
-            let r = 1.0 / pz;
-            ok &= r.is_finite() & (pz != 0.0);
-            let (uk, vk) = (px * r, py * r);
-            u[k] = uk as f32;
-            v[k] = vk as f32;
-            if derivatives {
-                dudx[k] = ((x.x - uk * x.z) * r) as f32;
-                dvdx[k] = ((x.y - vk * x.z) * r) as f32;
-                dudy[k] = ((y.x - uk * y.z) * r) as f32;
-                dvdy[k] = ((y.y - vk * y.z) * r) as f32;
-            } else {
-                (dudx[k], dvdx[k], dudy[k], dvdy[k]) = (0.0, 0.0, 0.0, 0.0);
-            }
-        }
-        ok
+        project_into(self.resize(n), row, 0..n, derivatives)
     }
+}
+
+/// Samples `range` of `row` into the columns `[u, v, ∂u/∂x, ∂v/∂x, ∂u/∂y, ∂v/∂y]` (each at least
+/// `range.end` long), as [`Lookups::project`] describes; false if one lies on the horizon. Each
+/// sample's `p` is computed from `at`, not summed, so the loop has no carried dependency.
+///
+/// # Panics
+/// If a column is shorter than `range.end`.
+#[inline(always)]
+fn project_into(cols: [&mut [f32]; 6], row: &ProjectiveRow, range: Range<usize>, derivatives: bool) -> bool {
+    let [u, v, dudx, dvdx, dudy, dvdy] = cols;
+    let (u, v) = (&mut u[range.clone()], &mut v[range.clone()]);
+    let (dudx, dvdx) = (&mut dudx[range.clone()], &mut dvdx[range.clone()]);
+    let (dudy, dvdy) = (&mut dudy[range.clone()], &mut dvdy[range.clone()]);
+    let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
+    let mut ok = true;
+    for (j, k) in range.enumerate() {
+        let kf = k as f64;
+        let (px, py, pz) = (a.x + s.x * kf, a.y + s.y * kf, a.z + s.z * kf);
+        let r = 1.0 / pz;
+        ok &= r.is_finite() & (pz != 0.0);
+        let (uk, vk) = (px * r, py * r);
+        u[j] = uk as f32;
+        v[j] = vk as f32;
+        if derivatives {
+            dudx[j] = ((x.x - uk * x.z) * r) as f32;
+            dvdx[j] = ((x.y - vk * x.z) * r) as f32;
+            dudy[j] = ((y.x - uk * y.z) * r) as f32;
+            dvdy[j] = ((y.y - vk * y.z) * r) as f32;
+        } else {
+            (dudx[j], dvdx[j], dudy[j], dvdy[j]) = (0.0, 0.0, 0.0, 0.0);
+        }
+    }
+    ok
 }
 
 impl FromIterator<Lookup> for Lookups {

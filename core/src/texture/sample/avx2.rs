@@ -533,13 +533,56 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
     }
 }
 
-/// [`Lookups::project`] compiled for AVX2 (the same operations, on vectors).
+/// [`Lookups::project`] on four samples at a time: the same operations in the same order
+/// (`a + s·k`, one division, products and differences, each rounded to `f32` at the end), so
+/// the same values; the last `n mod 4` samples through [`Lookups::project_with`]'s arithmetic.
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn project(out: &mut Lookups, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
-    out.project_with(row, n, derivatives)
+    let [u, v, dudx, dvdx, dudy, dvdy] = out.resize(n);
+    let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
+    let set = _mm256_set1_pd;
+    let (ax, ay, az, sx, sy, sz) = (set(a.x), set(a.y), set(a.z), set(s.x), set(s.y), set(s.z));
+    let (xx, xy, xz, yx, yy, yz) = (set(x.x), set(x.y), set(x.z), set(y.x), set(y.y), set(y.z));
+    let (one, inf, abs) = (set(1.0), set(f64::INFINITY), _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX)));
+    // The sample indices as f64 (whole numbers far below 2⁵³, so the sums are exact).
+    let mut k = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
+    let four = set(4.0);
+    let mut ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    let full = n / 4 * 4;
+    let store = |c: &mut [f32], i: usize, q: __m256d| {
+        // SAFETY: `i + 4 ≤ full ≤ n`, the length of every column.
+        unsafe { _mm_storeu_ps(c.as_mut_ptr().add(i), _mm256_cvtpd_ps(q)) }
+    };
+    for i in (0..full).step_by(4) {
+        let px = _mm256_add_pd(ax, _mm256_mul_pd(sx, k));
+        let py = _mm256_add_pd(ay, _mm256_mul_pd(sy, k));
+        let pz = _mm256_add_pd(az, _mm256_mul_pd(sz, k));
+        k = _mm256_add_pd(k, four);
+        let r = _mm256_div_pd(one, pz);
+        // `r` finite (false for NaN) also means `pz ≠ 0`.
+        ok = _mm256_and_pd(ok, _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(r, abs), inf));
+        let (uk, vk) = (_mm256_mul_pd(px, r), _mm256_mul_pd(py, r));
+        store(u, i, uk);
+        store(v, i, vk);
+        if derivatives {
+            let d =
+                |c: __m256d, w: __m256d, z: __m256d| _mm256_mul_pd(_mm256_sub_pd(c, _mm256_mul_pd(w, z)), r);
+            store(dudx, i, d(xx, uk, xz));
+            store(dvdx, i, d(xy, vk, xz));
+            store(dudy, i, d(yx, uk, yz));
+            store(dvdy, i, d(yy, vk, yz));
+        }
+    }
+    if !derivatives {
+        for c in [&mut *dudx, &mut *dvdx, &mut *dudy, &mut *dvdy] {
+            c[..full].fill(0.0);
+        }
+    }
+    let tail = super::project_into([u, v, dudx, dvdx, dudy, dvdy], row, full..n, derivatives);
+    _mm256_movemask_pd(ok) == 0xf && tail
 }
 
 /// Eight anisotropic footprints ([`super::footprint`]) and their probes' level
