@@ -152,8 +152,33 @@ struct Lod {
     frac: __m256,
     /// Whether any lane needs its `top` level.
     any_up: bool,
+}
+
+impl Lod {
     /// The highest `top`.
-    highest: usize,
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn highest(&self) -> usize {
+        let mut tops = [0u32; 8];
+        // SAFETY: eight lanes into an array of eight.
+        unsafe { _mm256_storeu_si256(tops.as_mut_ptr().cast(), self.top) };
+        tops.iter().copied().max().unwrap_or(0) as usize
+    }
+}
+
+/// What [`lod`] needs of a chain, as vectors made once: level 0's size and the last level.
+struct LodScale {
+    w: __m256,
+    h: __m256,
+    last: __m256,
+}
+
+impl LodScale {
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn new(size: Vec2, last: usize) -> Self {
+        LodScale { w: _mm256_set1_ps(size.x), h: _mm256_set1_ps(size.y), last: _mm256_set1_ps(last as f32) }
+    }
 }
 
 /// The [`Lod`] of lookups `i..i + 8`, or `None` when a coordinate is outside the masked range
@@ -163,7 +188,7 @@ struct Lod {
 /// `i + 8` must not exceed the length of `cols`' columns.
 #[inline]
 #[target_feature(enable = "avx2")]
-unsafe fn lod(size: Vec2, last: usize, cols: &[&[f32]; 6], i: usize) -> Option<Lod> {
+unsafe fn lod(scale: &LodScale, cols: &[&[f32]; 6], i: usize) -> Option<Lod> {
     let [u, v, dudx, dvdx, dudy, dvdy] = *cols;
     // SAFETY: `i + 8` is within every column (the caller's promise).
     let load = |c: &[f32]| unsafe { _mm256_loadu_ps(c.as_ptr().add(i)) };
@@ -178,7 +203,7 @@ unsafe fn lod(size: Vec2, last: usize, cols: &[&[f32]; 6], i: usize) -> Option<L
         return None;
     }
     // λ as `MaskedChain::lambda`: squared lengths in level-0 texels.
-    let (sw, sh) = (_mm256_set1_ps(size.x), _mm256_set1_ps(size.y));
+    let (sw, sh) = (scale.w, scale.h);
     let len2 = |a: __m256, b: __m256| {
         let (a, b) = (_mm256_mul_ps(a, sw), _mm256_mul_ps(b, sh));
         _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b))
@@ -197,18 +222,14 @@ unsafe fn lod(size: Vec2, last: usize, cols: &[&[f32]; 6], i: usize) -> Option<L
         _mm256_set1_epi32(0x3f80_0000),
     ));
     let l = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(mant, _mm256_set1_ps(1.0)));
-    let last = _mm256_set1_ps(last as f32);
-    let lambda = _mm256_and_ps(_mm256_min_ps(l, last), _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()));
+    let lambda =
+        _mm256_and_ps(_mm256_min_ps(l, scale.last), _mm256_cmp_ps::<_CMP_GT_OQ>(l, _mm256_setzero_ps()));
     let k = _mm256_cvttps_epi32(lambda);
     let frac = _mm256_sub_ps(lambda, _mm256_cvtepi32_ps(k));
     let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(frac, _mm256_setzero_ps()));
     let top = _mm256_sub_epi32(k, up);
-    let mut tops = [0u32; 8];
-    // SAFETY: eight lanes into an array of eight.
-    unsafe { _mm256_storeu_si256(tops.as_mut_ptr().cast(), top) };
-    let highest = tops.iter().copied().max().unwrap_or(0) as usize;
     let any_up = _mm256_movemask_ps(_mm256_castsi256_ps(up)) != 0;
-    Some(Lod { u: uu, v: vv, k, top, frac, any_up, highest })
+    Some(Lod { u: uu, v: vv, k, top, frac, any_up })
 }
 
 /// [`Texture::trilinear_many`] through `chain` (repeat on both axes, levels addressed by
@@ -234,12 +255,13 @@ pub(super) unsafe fn trilinear_many<'a>(
     let (mut ks, mut tops, mut ts) = ([0u32; 8], [0u32; 8], [0f32; 8]);
     // Byte offsets into level 0 (the largest) must fit in 32 bits, else lookup by lookup.
     let full = if chain.levels[0].0.texels.len() < 1 << 28 { n / 8 * 8 } else { 0 };
+    let scale = LodScale::new(chain.size, chain.last);
     let mut i = 0;
     while i < full {
         // SAFETY: `i + 8 ≤ n`, the length of every column.
-        let batch = unsafe { lod(chain.size, chain.last, &cols, i) };
+        let batch = unsafe { lod(&scale, &cols, i) };
         let fast = match batch {
-            Some(b) if b.highest < resolved || chain.resolve(t, b.highest) => {
+            Some(b) if b.highest() < resolved || chain.resolve(t, b.highest()) => {
                 if chain.count != resolved {
                     resolved = chain.count;
                     levels = Levels::new(chain);
@@ -320,45 +342,75 @@ pub(super) unsafe fn trilinear_many<'a>(
     }
 }
 
-/// A 15-bit copy's level tables ([`super::Fixed`]), as [`Levels`] for the float levels: sizes,
-/// masks, stored row lengths and where each level starts in the one texel array.
-struct FixedTables {
-    w: Table,
-    h: Table,
-    mw: Table,
-    mh: Table,
-    stride: Table,
-    offset: Table,
+/// A 15-bit copy's level tables ([`super::Fixed`]): sizes, masks, stored row lengths and where
+/// each level starts in the one texel array, 16 entries each, read from memory as needed (kept
+/// in registers, as [`Levels`] keeps the float ones, they are twelve that the kernel then
+/// spills); and the copy's level count in every lane.
+struct FixedTables<'f> {
+    t: &'f [[f32; MaskedChain::MAX_LEVELS]; 6],
+    count: __m256i,
 }
 
-impl FixedTables {
+impl<'f> FixedTables<'f> {
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn new(f: &Fixed) -> Self {
-        let t = &f.tables;
-        FixedTables {
-            w: Table::new(&t[0]),
-            h: Table::new(&t[1]),
-            mw: Table::new(&t[2]),
-            mh: Table::new(&t[3]),
-            stride: Table::new(&t[4]),
-            offset: Table::new(&t[5]),
-        }
+    fn new(f: &'f Fixed) -> Self {
+        FixedTables { t: &f.tables, count: _mm256_set1_epi32(f.levels.len() as i32) }
+    }
+
+    /// Whether the copy holds every lane's level `k`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn holds(&self, k: __m256i) -> bool {
+        _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpgt_epi32(self.count, k))) == 0xff
+    }
+}
+
+/// One level's entries of the [`FixedTables`] per lane.
+struct LevelEntries {
+    w: __m256,
+    h: __m256,
+    mw: __m256i,
+    mh: __m256i,
+    stride: __m256i,
+    offset: __m256i,
+}
+
+impl LevelEntries {
+    /// Each lane's level `k` (0 to 15): one broadcast per table when every lane has the same
+    /// level (neighbouring lookups mostly do), else two permutes and a blend per table.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn of(tb: &FixedTables<'_>, k: __m256i) -> Self {
+        let k0 = _mm256_cvtsi256_si32(k);
+        let same =
+            _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(k, _mm256_set1_epi32(k0)))) == 0xff;
+        let at: [__m256; 6] = if same {
+            let k0 = k0 as usize % MaskedChain::MAX_LEVELS;
+            std::array::from_fn(|c| _mm256_set1_ps(tb.t[c][k0]))
+        } else {
+            let high = _mm256_castsi256_ps(_mm256_cmpgt_epi32(k, _mm256_set1_epi32(7)));
+            std::array::from_fn(|c| {
+                // SAFETY: two eight-float reads of a sixteen-float table.
+                let (lo, hi) =
+                    unsafe { (_mm256_loadu_ps(tb.t[c].as_ptr()), _mm256_loadu_ps(tb.t[c].as_ptr().add(8))) };
+                _mm256_blendv_ps(_mm256_permutevar8x32_ps(lo, k), _mm256_permutevar8x32_ps(hi, k), high)
+            })
+        };
+        let i = _mm256_castps_si256;
+        LevelEntries { w: at[0], h: at[1], mw: i(at[2]), mh: i(at[3]), stride: i(at[4]), offset: i(at[5]) }
     }
 }
 
 /// One level's part of eight bilinear lookups in a 15-bit copy: per lane the index of the top
-/// pair's first texel and of the bottom pair's, and the weights along x and y in `0..2¹⁵` (the
-/// low 16 bits of each 32-bit entry are the weight).
+/// pair's first texel and of the bottom pair's.
 struct FixedCorners {
     top: [u32; 8],
     bottom: [u32; 8],
-    wx: [u32; 8],
-    wy: [u32; 8],
 }
 
 impl FixedCorners {
-    const ZERO: FixedCorners = FixedCorners { top: [0; 8], bottom: [0; 8], wx: [0; 8], wy: [0; 8] };
+    const ZERO: FixedCorners = FixedCorners { top: [0; 8], bottom: [0; 8] };
 }
 
 /// [`super::fixed::weight`] per lane.
@@ -374,38 +426,69 @@ fn weights(a: __m256) -> __m256i {
 #[inline]
 #[target_feature(enable = "avx2")]
 fn fixed_corners(
-    tb: &FixedTables,
+    tb: &FixedTables<'_>,
     k: __m256i,
     fu: __m256,
     fv: __m256,
     out: &mut FixedCorners,
 ) -> (__m256i, __m256i) {
+    let e = LevelEntries::of(tb, k);
     let half = _mm256_set1_ps(0.5);
-    let x = _mm256_sub_ps(_mm256_mul_ps(fu, tb.w.at(k)), half);
-    let y = _mm256_sub_ps(_mm256_mul_ps(fv, tb.h.at(k)), half);
+    let x = _mm256_sub_ps(_mm256_mul_ps(fu, e.w), half);
+    let y = _mm256_sub_ps(_mm256_mul_ps(fv, e.h), half);
     let (fx, fy) = (floor(x), floor(y));
     // Whole values in [−1, 2²²): the conversion is exact.
-    let c0 = _mm256_and_si256(_mm256_cvttps_epi32(fx), tb.mw.at_i(k));
-    let r0 = _mm256_and_si256(_mm256_cvttps_epi32(fy), tb.mh.at_i(k));
-    let stride = tb.stride.at_i(k);
-    let top = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(r0, stride), c0), tb.offset.at_i(k));
+    let c0 = _mm256_and_si256(_mm256_cvttps_epi32(fx), e.mw);
+    let r0 = _mm256_and_si256(_mm256_cvttps_epi32(fy), e.mh);
+    let top = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(r0, e.stride), c0), e.offset);
     let store = |a: &mut [u32; 8], v: __m256i| {
         // SAFETY: eight lanes into an array of eight.
         unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), v) }
     };
     store(&mut out.top, top);
-    store(&mut out.bottom, _mm256_add_epi32(top, stride));
-    let (wx, wy) = (weights(_mm256_sub_ps(x, fx)), weights(_mm256_sub_ps(y, fy)));
-    store(&mut out.wx, wx);
-    store(&mut out.wy, wy);
-    (wx, wy)
+    store(&mut out.bottom, _mm256_add_epi32(top, e.stride));
+    (weights(_mm256_sub_ps(x, fx)), weights(_mm256_sub_ps(y, fy)))
 }
 
-/// [`Texture::trilinear_many`] through the 15-bit copy of `chain`, eight lookups at a time, into `dst` (as long as `lookups`): the level of
-/// detail and the addressing on eight lanes as in [`trilinear_many`], then lookup by lookup
-/// both levels' top pairs in one register and their bottom pairs in another (two 16-byte reads
-/// each), and [`Fixed::trilinear`]'s lerps on sixteen 16-bit lanes (`pmulhrsw`, whose rounding
-/// [`super::fixed::lerp`] is). The results are the scalar path's bit for bit; the tests check it.
+/// `vpshufb` as written: the compiler sees through the intrinsic and, knowing the operand is a
+/// broadcast, rewrites one byte shuffle as two or three word and lane shuffles, which compete
+/// for the same execution port.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn shuffle_bytes(a: __m256i, pattern: __m256i) -> __m256i {
+    let out;
+    // SAFETY: one AVX2 instruction on registers (the CPU has AVX2: this function's feature).
+    unsafe {
+        std::arch::asm!("vpshufb {o}, {a}, {p}", o = lateout(ymm_reg) out, a = in(ymm_reg) a, p = in(ymm_reg) pattern, options(pure, nomem, nostack, preserves_flags));
+    }
+    out
+}
+
+/// [`shuffle_bytes`] on 16 bytes.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn shuffle_bytes128(a: __m128i, pattern: __m128i) -> __m128i {
+    let out;
+    // SAFETY: one AVX instruction on registers.
+    unsafe {
+        std::arch::asm!("vpshufb {o}, {a}, {p}", o = lateout(xmm_reg) out, a = in(xmm_reg) a, p = in(xmm_reg) pattern, options(pure, nomem, nostack, preserves_flags));
+    }
+    out
+}
+
+/// [`Texture::trilinear_many`] through the 15-bit copy of `chain`, eight lookups at a time,
+/// into `dst` (as long as `lookups`): the level of detail and the addressing on eight lanes as
+/// in [`trilinear_many`], then two lookups at a time the texels and [`Fixed::trilinear`]'s lerps
+/// on 16-bit lanes (`pmulhrsw`, whose rounding [`super::fixed::lerp`] is):
+///
+/// - along y, per lookup, both levels' top pairs in one register and their bottom pairs in
+///   another (two 16-byte reads each);
+/// - along x, the two lookups' left columns in one register and their right ones in another;
+/// - between the levels, the two lookups' near results against their far ones;
+///
+/// so that the later lerps, which have fewer values, still fill the registers, and the two
+/// results leave as one conversion to `f32` and one 32-byte store. The results are the scalar
+/// path's bit for bit; the tests check it.
 ///
 /// (Hardware gathers of one texel per lane were tried first: fewer instructions, but 35 % slower
 /// on the Xeon this was measured on.)
@@ -423,29 +506,45 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
     let cols = lookups.columns();
     let mut fixed = chain.fixed;
     let mut tables = FixedTables::new(fixed);
+    let lod_scale = LodScale::new(chain.size, chain.last);
     let (mut near, mut far) = (FixedCorners::ZERO, FixedCorners::ZERO);
-    let mut wt = [0u32; 8];
-    // Per lookup of a two-level batch its four weights as 16-bit words: near and far along y,
-    // near and far along x; one 8-byte broadcast and a byte shuffle make each register of them.
-    let mut packed = [0u64; 8];
-    let pick = |lo: i8, hi: i8| {
-        let (l, h) = ([lo, lo + 1], [hi, hi + 1]);
+    // Per lookup its four bilinear weights as 16-bit words (near and far along y, near and far
+    // along x; the far ones 0 in a one-level batch), and its weight between the levels.
+    let (mut packed, mut between) = ([0u64; 8], [0u32; 8]);
+    // Byte shuffles of two lookups' packed weights (a 16-byte read, in both halves of the
+    // register) or weights between levels (an 8-byte read): word `w` of lookup `l` in every
+    // 16-bit lane of a half, or of a quarter.
+    let word = |l: i8, w: i8| [8 * l + 2 * w, 8 * l + 2 * w + 1];
+    let halves = |lo: [i8; 2], hi: [i8; 2]| {
         _mm256_setr_epi8(
-            l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1], l[0], l[1],
-            h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1], h[0], h[1],
+            lo[0], lo[1], lo[0], lo[1], lo[0], lo[1], lo[0], lo[1], lo[0], lo[1], lo[0], lo[1], lo[0], lo[1],
+            lo[0], lo[1], hi[0], hi[1], hi[0], hi[1], hi[0], hi[1], hi[0], hi[1], hi[0], hi[1], hi[0], hi[1],
+            hi[0], hi[1], hi[0], hi[1],
         )
     };
-    let (pick_y, pick_x) = (pick(0, 2), pick(4, 6));
-    let scale = _mm_set1_ps(fixed::SCALE);
+    let quarters = |a: [i8; 2], b: [i8; 2], c: [i8; 2], d: [i8; 2]| {
+        _mm256_setr_epi8(
+            a[0], a[1], a[0], a[1], a[0], a[1], a[0], a[1], b[0], b[1], b[0], b[1], b[0], b[1], b[0], b[1],
+            c[0], c[1], c[0], c[1], c[0], c[1], c[0], c[1], d[0], d[1], d[0], d[1], d[0], d[1], d[0], d[1],
+        )
+    };
+    // Two levels: each lookup's y weights (near | far); both lookups' x weights (near of the
+    // first and second | far of the first and second); both lookups' weights between levels.
+    let (y0, y1) = (halves(word(0, 0), word(0, 1)), halves(word(1, 0), word(1, 1)));
+    let x01 = quarters(word(0, 2), word(1, 2), word(0, 3), word(1, 3));
+    let t01 = _mm256_castsi256_si128(quarters([0, 1], [4, 5], [0, 1], [4, 5]));
+    // One level: both lookups' y weights (first | second), their x weights (first, second).
+    let one_y = halves(word(0, 0), word(1, 0));
+    let one_x = _mm256_castsi256_si128(quarters(word(0, 2), word(1, 2), word(0, 2), word(1, 2)));
+    let scale = _mm256_set1_ps(fixed::SCALE);
     let lerp = |a: __m256i, b: __m256i, w: __m256i| {
         _mm256_add_epi16(a, _mm256_mulhrs_epi16(_mm256_sub_epi16(b, a), w))
     };
     let lerp128 =
         |a: __m128i, b: __m128i, w: __m128i| _mm_add_epi16(a, _mm_mulhrs_epi16(_mm_sub_epi16(b, a), w));
-    // The weight in the low 16 bits of `w` in every 16-bit lane.
-    let splat = |w: &u32| _mm_set1_epi16(*w as i16);
     let pair = |a: __m128i, b: __m128i| _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(a), b);
-    let float = |q: __m128i| _mm_mul_ps(_mm_cvtepi32_ps(_mm_cvtepu16_epi32(q)), scale);
+    // Two lookups' results (four 16-bit words each) as floats.
+    let floats = |q: __m128i| _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(q)), scale);
     // The last batch, when shorter than eight: its lookups padded with copies of its last one
     // (each lane's result depends on its lookup alone), its results written here first.
     let (mut pad, mut pad_out) = ([[0f32; 8]; 6], [[0f32; 4]; 8]);
@@ -463,8 +562,8 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
             (pad.each_ref().map(|p| &p[..]), 0)
         };
         // SAFETY: `at + 8` is within every column of `batch_cols` (`i + 8 ≤ n`, or the pad).
-        let batch = unsafe { lod(chain.size, chain.last, &batch_cols, at) };
-        let Some(b) = batch.filter(|b| chain.resolve(t, b.highest)) else {
+        let batch = unsafe { lod(&lod_scale, &batch_cols, at) };
+        let Some(b) = batch.filter(|b| tables.holds(b.top) || chain.resolve(t, b.highest())) else {
             for (j, o) in dst[i..i + m].iter_mut().enumerate() {
                 *o = t.trilinear_fixed(chain, lookups.get(i + j));
             }
@@ -478,6 +577,28 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
         let fu = _mm256_sub_ps(b.u, floor(b.u));
         let fv = _mm256_sub_ps(b.v, floor(b.v));
         let (nwx, nwy) = fixed_corners(&tables, b.k, fu, fv, &mut near);
+        let (fwx, fwy) = if b.any_up {
+            // SAFETY: an eight-lane store into an array of eight.
+            unsafe { _mm256_storeu_si256(between.as_mut_ptr().cast(), weights(b.frac)) };
+            fixed_corners(&tables, b.top, fu, fv, &mut far)
+        } else {
+            (_mm256_setzero_si256(), _mm256_setzero_si256())
+        };
+        let y = _mm256_or_si256(nwy, _mm256_slli_epi32::<16>(fwy));
+        let x = _mm256_or_si256(nwx, _mm256_slli_epi32::<16>(fwx));
+        let (lo, hi) = (_mm256_unpacklo_epi32(y, x), _mm256_unpackhi_epi32(y, x));
+        // SAFETY: two four-word stores into an array of eight.
+        unsafe {
+            _mm256_storeu_si256(packed.as_mut_ptr().cast(), _mm256_permute2x128_si256::<0x20>(lo, hi));
+            _mm256_storeu_si256(packed.as_mut_ptr().add(4).cast(), _mm256_permute2x128_si256::<0x31>(lo, hi));
+        }
+        // The indices are read back from memory, not taken out of the registers that made them
+        // lane by lane (extractions compete with the shuffles below).
+        let (packed, between) = std::hint::black_box((&packed, &between));
+        let at = |a: &[u32; 8], j: usize| {
+            // SAFETY: a read of an initialised `u32` in a live array.
+            unsafe { std::ptr::read_volatile(&a[j]) }
+        };
         let base = fixed.texels.as_ptr();
         // SAFETY (the texel reads below): each index is `offset + row·stride + col` of a level
         // the copy holds (`k ≤ top ≤ highest <` its level count, which `resolve` checked), with
@@ -490,40 +611,40 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
         } else {
             pad_out.as_mut_ptr()
         };
-        let out = |j: usize, c: __m128| {
-            // SAFETY: `j < 8`, and `target` holds eight results (`dst[i..i + 8]` or `pad_out`).
-            unsafe { _mm_storeu_ps(target.add(j).cast(), c) }
-        };
+        // SAFETY (`weights_of`, `out`): `j + 1 < 8`, and `target` holds eight results
+        // (`dst[i..i + 8]` or `pad_out`).
+        let weights_of =
+            |j: usize| unsafe { _mm256_broadcastsi128_si256(_mm_loadu_si128(packed.as_ptr().add(j).cast())) };
+        let out = |j: usize, c: __m256| unsafe { _mm256_storeu_ps(target.add(j).cast(), c) };
         if b.any_up {
-            let (fwx, fwy) = fixed_corners(&tables, b.top, fu, fv, &mut far);
-            let y = _mm256_or_si256(nwy, _mm256_slli_epi32::<16>(fwy));
-            let x = _mm256_or_si256(nwx, _mm256_slli_epi32::<16>(fwx));
-            let (lo, hi) = (_mm256_unpacklo_epi32(y, x), _mm256_unpackhi_epi32(y, x));
-            // SAFETY: eight-lane stores into arrays of eight.
-            unsafe {
-                _mm256_storeu_si256(wt.as_mut_ptr().cast(), weights(b.frac));
-                _mm256_storeu_si256(packed.as_mut_ptr().cast(), _mm256_permute2x128_si256::<0x20>(lo, hi));
-                _mm256_storeu_si256(
-                    packed.as_mut_ptr().add(4).cast(),
-                    _mm256_permute2x128_si256::<0x31>(lo, hi),
-                );
-            }
-            for (j, wt) in wt.iter().enumerate() {
-                let top = pair(texels(near.top[j]), texels(far.top[j]));
-                let bottom = pair(texels(near.bottom[j]), texels(far.bottom[j]));
-                let w = _mm256_set1_epi64x(packed[j] as i64);
-                // Columns along y, then the right column (the upper half of each pair) along x.
-                let col = lerp(top, bottom, _mm256_shuffle_epi8(w, pick_y));
+            for j in (0..8).step_by(2) {
+                let w = weights_of(j);
+                // Along y, lookup by lookup: [near left, near right | far left, far right].
+                let col = |l: usize, wy: __m256i| {
+                    let top = pair(texels(at(&near.top, l)), texels(at(&far.top, l)));
+                    let bottom = pair(texels(at(&near.bottom, l)), texels(at(&far.bottom, l)));
+                    lerp(top, bottom, shuffle_bytes(w, wy))
+                };
+                let (c0, c1) = (col(j, y0), col(j + 1, y1));
+                // Along x: [near of both | far of both].
                 let row =
-                    lerp(col, _mm256_shuffle_epi32::<0b01_00_11_10>(col), _mm256_shuffle_epi8(w, pick_x));
+                    lerp(_mm256_unpacklo_epi64(c0, c1), _mm256_unpackhi_epi64(c0, c1), shuffle_bytes(w, x01));
+                // SAFETY: `j + 1 < 8`: two words of `between`.
+                let wt = unsafe { _mm_loadl_epi64(between.as_ptr().add(j).cast()) };
                 let (a, z) = (_mm256_castsi256_si128(row), _mm256_extracti128_si256::<1>(row));
-                out(j, float(lerp128(a, z, splat(wt))));
+                out(j, floats(lerp128(a, z, shuffle_bytes128(wt, t01))));
             }
         } else {
-            for j in 0..8 {
-                let col = lerp128(texels(near.top[j]), texels(near.bottom[j]), splat(&near.wy[j]));
-                let row = lerp128(col, _mm_shuffle_epi32::<0b01_00_11_10>(col), splat(&near.wx[j]));
-                out(j, float(row));
+            for j in (0..8).step_by(2) {
+                let w = weights_of(j);
+                // Along y: [first left, first right | second left, second right].
+                let top = pair(texels(at(&near.top, j)), texels(at(&near.top, j + 1)));
+                let bottom = pair(texels(at(&near.bottom, j)), texels(at(&near.bottom, j + 1)));
+                let col = lerp(top, bottom, shuffle_bytes(w, one_y));
+                let (a, z) = (_mm256_castsi256_si128(col), _mm256_extracti128_si256::<1>(col));
+                // Along x: [first, second].
+                let wx = shuffle_bytes128(_mm256_castsi256_si128(w), one_x);
+                out(j, floats(lerp128(_mm_unpacklo_epi64(a, z), _mm_unpackhi_epi64(a, z), wx)));
             }
         }
         if m < 8 {
