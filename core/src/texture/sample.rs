@@ -836,10 +836,15 @@ impl Lookups {
     /// to write.
     pub fn resize(&mut self, n: usize) -> [&mut [f32]; 6] {
         let Lookups { u, v, dudx, dvdx, dudy, dvdy } = self;
-        [u, v, dudx, dvdx, dudy, dvdy].map(|c| {
-            c.resize(n, 0.0);
-            c.as_mut_slice()
-        })
+        let mut columns = [u, v, dudx, dvdx, dudy, dvdy];
+        // The columns are always equally long: one test for the usual case, a run as long as
+        // the last.
+        if columns[0].len() != n {
+            for c in columns.iter_mut() {
+                c.resize(n, 0.0);
+            }
+        }
+        columns.map(Vec::as_mut_slice)
     }
 
     /// The components `[u, v, ∂u/∂x, ∂v/∂x, ∂u/∂y, ∂v/∂y]`, each [`Lookups::len`] long.
@@ -852,7 +857,9 @@ impl Lookups {
 /// Texture coordinates along a row of samples that are a ratio of planes (perspective-correct
 /// interpolation): at sample `k`, `p = at + k·step` and `uv = (p.x, p.y) / p.z`; moving one
 /// sample along x adds `dx` to `p`, along y `dy`, so the derivatives of `uv` are
-/// `((dx.x, dx.y) − uv·dx.z) / p.z` and the same with `dy`.
+/// `((dx.x, dx.y) − uv·dx.z) / p.z` and the same with `dy`. `p` and `uv` are computed in `f64`
+/// (the coordinates need it far from the origin), the derivatives from them in `f32` (they set
+/// the level of detail and the footprint, for which `f32`'s precision is ample).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProjectiveRow {
     /// `p` at the first sample.
@@ -899,20 +906,22 @@ fn project_into(cols: [&mut [f32]; 6], row: &ProjectiveRow, range: Range<usize>,
     let (dudx, dvdx) = (&mut dudx[range.clone()], &mut dvdx[range.clone()]);
     let (dudy, dvdy) = (&mut dudy[range.clone()], &mut dvdy[range.clone()]);
     let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
+    let (x, y) = (x.as_vec3(), y.as_vec3());
     let mut ok = true;
     for (j, k) in range.enumerate() {
         let kf = k as f64;
         let (px, py, pz) = (a.x + s.x * kf, a.y + s.y * kf, a.z + s.z * kf);
         let r = 1.0 / pz;
         ok &= r.is_finite() & (pz != 0.0);
-        let (uk, vk) = (px * r, py * r);
-        u[j] = uk as f32;
-        v[j] = vk as f32;
+        let (uk, vk) = ((px * r) as f32, (py * r) as f32);
+        u[j] = uk;
+        v[j] = vk;
         if derivatives {
-            dudx[j] = ((x.x - uk * x.z) * r) as f32;
-            dvdx[j] = ((x.y - vk * x.z) * r) as f32;
-            dudy[j] = ((y.x - uk * y.z) * r) as f32;
-            dvdy[j] = ((y.y - vk * y.z) * r) as f32;
+            let r = r as f32;
+            dudx[j] = (x.x - uk * x.z) * r;
+            dvdx[j] = (x.y - vk * x.z) * r;
+            dudy[j] = (y.x - uk * y.z) * r;
+            dvdy[j] = (y.y - vk * y.z) * r;
         } else {
             (dudx[j], dvdx[j], dudy[j], dvdy[j]) = (0.0, 0.0, 0.0, 0.0);
         }
