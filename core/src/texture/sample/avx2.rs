@@ -592,8 +592,10 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
             _mm256_storeu_si256(packed.as_mut_ptr().cast(), _mm256_permute2x128_si256::<0x20>(lo, hi));
             _mm256_storeu_si256(packed.as_mut_ptr().add(4).cast(), _mm256_permute2x128_si256::<0x31>(lo, hi));
         }
-        // The indices are read back from memory, not taken out of the registers that made them
-        // lane by lane (extractions compete with the shuffles below).
+        // The indices and weights are read back from memory, not taken out of the registers that
+        // made them: an index by a volatile read instead of a lane extraction (which competes
+        // with the shuffles below for one port), a pair's weights by one 16-byte broadcast read
+        // instead of the lane shuffles the compiler otherwise derives from the registers.
         let (packed, between) = std::hint::black_box((&packed, &between));
         let at = |a: &[u32; 8], j: usize| {
             // SAFETY: a read of an initialised `u32` in a live array.
@@ -601,9 +603,10 @@ pub(super) unsafe fn trilinear_fixed_many<'a>(
         };
         let base = fixed.texels.as_ptr();
         // SAFETY (the texel reads below): each index is `offset + row·stride + col` of a level
-        // the copy holds (`k ≤ top ≤ highest <` its level count, which `resolve` checked), with
-        // `col ≤ w − 1`, `row ≤ h − 1` (masks), and the pair's second texel at `col + 1 ≤ w`,
-        // the bottom pair at `row + 1 ≤ h`: inside the level's `(w + 1)·(h + 1)` texels.
+        // the copy holds (`k ≤ top <` its level count in every lane, which `holds` or `resolve`
+        // checked), with `col ≤ w − 1`, `row ≤ h − 1` (masks), and the pair's second texel at
+        // `col + 1 ≤ w`, the bottom pair at `row + 1 ≤ h`: inside the level's `(w + 1)·(h + 1)`
+        // texels.
         let texels = |k: u32| unsafe { _mm_loadu_si128(base.add(k as usize).cast()) };
         let target: *mut [f32; 4] = if m == 8 {
             // SAFETY: `i + 8 ≤ n ≤ dst.len()`.
