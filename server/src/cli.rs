@@ -114,6 +114,29 @@ pub struct ServeArgs {
     /// Most parts in a multipart body [default: 256].
     #[arg(long, env = "TESSEL_MAX_PARTS")]
     pub max_parts: Option<usize>,
+    /// Bytes that all request bodies being received may hold at once; a body that does not fit
+    /// is answered 503 [default: 536870912 = 512 MiB].
+    #[arg(long, env = "TESSEL_RECEIVE_BUDGET_BYTES")]
+    pub receive_budget_bytes: Option<u64>,
+    /// Longest wait, in seconds, for a request body's next bytes, and the grace before its
+    /// minimum rate applies [default: 10].
+    #[arg(long, env = "TESSEL_BODY_TIMEOUT_SECS")]
+    pub body_timeout_secs: Option<f64>,
+    /// Least average rate of a request body, in bytes per second, after the body timeout
+    /// (0: none) [default: 32768].
+    #[arg(long, env = "TESSEL_BODY_MIN_RATE")]
+    pub body_min_rate: Option<u64>,
+    /// Seconds within which a request's line and headers must arrive, counted from the
+    /// connection's opening or its previous answer [default: 10].
+    #[arg(long, env = "TESSEL_HEADER_TIMEOUT_SECS")]
+    pub header_timeout_secs: Option<f64>,
+    /// Seconds a connection may stay open holding no request and sending nothing [default: 5].
+    #[arg(long, env = "TESSEL_IDLE_TIMEOUT_SECS")]
+    pub idle_timeout_secs: Option<f64>,
+    /// Most client connections open at once; more wait in the listen backlog [default: 4096,
+    /// fewer if the open-files limit is lower].
+    #[arg(long, env = "TESSEL_MAX_CONNECTIONS")]
+    pub max_connections: Option<usize>,
     /// Largest output width in pixels [default: 4096].
     #[arg(long, env = "TESSEL_MAX_WIDTH")]
     pub max_width: Option<u32>,
@@ -178,13 +201,58 @@ impl ServeArgs {
     }
 
     /// The limits on request bodies with every flag given applied.
-    pub fn upload_limits(&self) -> crate::http::UploadLimits {
+    pub fn upload_limits(&self) -> Result<crate::http::UploadLimits, Fail> {
         let d = crate::http::UploadLimits::default();
-        crate::http::UploadLimits {
-            max_body_bytes: self.max_body_bytes.unwrap_or(d.max_body_bytes),
+        let rate = crate::http::intake::BodyRate {
+            timeout: seconds("--body-timeout-secs", self.body_timeout_secs, d.body_rate.timeout)?,
+            min_rate: self.body_min_rate.unwrap_or(d.body_rate.min_rate),
+        };
+        let max_body_bytes = self.max_body_bytes.unwrap_or(d.max_body_bytes);
+        let receive_budget_bytes = self.receive_budget_bytes.unwrap_or(d.receive_budget_bytes);
+        if receive_budget_bytes < max_body_bytes as u64 {
+            return Err(Fail(
+                2,
+                format!(
+                    "--receive-budget-bytes ({receive_budget_bytes}) must be at least --max-body-bytes \
+                     ({max_body_bytes}), or a body of the largest size could never be received"
+                ),
+            ));
+        }
+        Ok(crate::http::UploadLimits {
+            max_body_bytes,
             max_part_bytes: self.max_part_bytes.unwrap_or(d.max_part_bytes),
             max_parts: self.max_parts.unwrap_or(d.max_parts),
+            receive_budget_bytes,
+            body_rate: rate,
+        })
+    }
+
+    /// The limits on connections with every flag given applied (the cap before the open-files
+    /// limit is taken into account).
+    pub fn connection_limits(&self) -> Result<crate::http::ConnectionLimits, Fail> {
+        let d = crate::http::ConnectionLimits::default();
+        let max_connections = self.max_connections.unwrap_or(d.max_connections);
+        if max_connections == 0 {
+            return Err(Fail(2, "--max-connections must be at least 1".to_owned()));
         }
+        Ok(crate::http::ConnectionLimits {
+            max_connections,
+            header_timeout: seconds("--header-timeout-secs", self.header_timeout_secs, d.header_timeout)?,
+            idle_timeout: seconds("--idle-timeout-secs", self.idle_timeout_secs, d.idle_timeout)?,
+        })
+    }
+}
+
+/// A duration flag in seconds: finite, above 0 and at most a day.
+fn seconds(
+    flag: &str,
+    value: Option<f64>,
+    default: std::time::Duration,
+) -> Result<std::time::Duration, Fail> {
+    match value {
+        None => Ok(default),
+        Some(s) if s.is_finite() && s > 0.0 && s <= 86_400.0 => Ok(std::time::Duration::from_secs_f64(s)),
+        Some(s) => Err(Fail(2, format!("{flag} must be above 0 and at most 86400 seconds, got {s}"))),
     }
 }
 
@@ -212,8 +280,11 @@ fn run_serve(args: ServeArgs) -> Result<(), Fail> {
     if workers == 0 {
         return Err(Fail(2, "--workers must be at least 1".to_owned()));
     }
+    let mut connections = args.connection_limits()?;
+    connections.max_connections = crate::http::connections::raise_nofile(connections.max_connections);
     let state = crate::http::AppState::new(args.limits()?, workers, args.queue)
-        .with_upload_limits(args.upload_limits())
+        .with_upload_limits(args.upload_limits()?)
+        .with_connection_limits(connections)
         .with_drain(std::time::Duration::from_secs(args.drain_secs));
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

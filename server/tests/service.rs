@@ -99,7 +99,7 @@ fn contract_routes() -> Vec<(String, String)> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/CONTRACT.md");
     let text = std::fs::read_to_string(path).unwrap_or_else(|_| {
         "`POST /v1/render` `POST /v1/validate` `GET /v1/scene/default` `GET /v1/schema` `GET /v1/tradeoffs` \
-         `GET /openapi.json` `GET /healthz` `GET /metrics` `GET /`"
+         `GET /openapi.json` `GET /healthz` `GET /readyz` `GET /metrics` `GET /`"
             .to_owned()
     });
     let mut routes = Vec::new();
@@ -173,7 +173,7 @@ async fn openapi_describes_every_route_of_the_contract_that_exists() {
         assert!(ok[ct].is_object(), "200 {ct}");
     }
     assert_eq!(ok["application/json"]["schema"]["$ref"], "#/components/schemas/RenderDoc");
-    for status in ["400", "404", "413", "415", "422", "429", "500", "503"] {
+    for status in ["400", "404", "408", "413", "415", "422", "429", "500", "503"] {
         let r = &render["responses"][status]["content"]["application/problem+json"]["schema"]["$ref"];
         assert_eq!(r, "#/components/schemas/Problem", "render {status}");
     }
@@ -365,4 +365,85 @@ async fn shutdown_finishes_in_flight_renders_and_answers_503_meanwhile() {
         .await
         .unwrap();
     assert!(after.is_err(), "still accepting after shutdown: {after:?}");
+}
+
+/// `GET /readyz` on `url`: status and `Retry-After`.
+fn ready(url: &str) -> (u16, Option<String>) {
+    let r = agent().get(format!("{url}/readyz")).call().expect("readyz answers");
+    (r.status().as_u16(), r.headers().get("retry-after").map(|v| v.to_str().unwrap().to_owned()))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readyz_fails_while_the_queue_is_full_and_shutdown_refuses_what_waits_at_once() {
+    use std::io::{Read, Write};
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    let st = AppState::new(Limits::default(), 1, 2).with_drain(Duration::from_secs(2));
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(tessel_server::http::shutdown::serve_until(listener, st.clone(), async {
+        let _ = stopped.await;
+    }));
+    let u = url.clone();
+    assert_eq!(tokio::task::spawn_blocking(move || ready(&u)).await.unwrap(), (200, None));
+    let post_slow = |url: &str| {
+        let u = url.to_owned();
+        tokio::task::spawn_blocking(move || http(&agent(), "POST", &format!("{u}/v1/render"), Some(SLOW)))
+    };
+
+    // One render on the one worker, one waiting: a queue place is still free.
+    let running = post_slow(&url);
+    wait_for(&st, "tessel_renders_running", 1.0).await;
+    let queued = post_slow(&url);
+    wait_for(&st, "tessel_queue_depth", 1.0).await;
+    let u = url.clone();
+    assert_eq!(tokio::task::spawn_blocking(move || ready(&u)).await.unwrap().0, 200);
+    // An upload still sending its body holds no place: still ready.
+    let addr = url.trim_start_matches("http://").to_owned();
+    let uploading = tokio::task::spawn_blocking(move || {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        s.write_all(
+            b"POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100000\r\n\r\n{ ",
+        )
+        .unwrap();
+        let mut buf = [0u8; 256];
+        let n = s.read(&mut buf).unwrap_or(0);
+        String::from_utf8_lossy(&buf[..n]).into_owned()
+    });
+    wait_for(&st, "tessel_receiving_bytes", 100_000.0).await;
+    let u = url.clone();
+    assert_eq!(tokio::task::spawn_blocking(move || ready(&u)).await.unwrap().0, 200);
+    // A second render waits in the last place: not ready.
+    let queued_too = post_slow(&url);
+    wait_for(&st, "tessel_queue_depth", 2.0).await;
+    let u = url.clone();
+    assert_eq!(tokio::task::spawn_blocking(move || ready(&u)).await.unwrap(), (503, Some("1".to_owned())));
+
+    stop.send(()).unwrap();
+    let t = Instant::now();
+    // The waiting renders and the upload are answered 503 at once, long before the running one
+    // ends.
+    for waiting in [queued, queued_too] {
+        let (status, body) = waiting.await.unwrap().expect("the queued request is answered");
+        assert_eq!(status, 503, "{}", String::from_utf8_lossy(&body));
+        let p: serde_json::Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(p["title"], "Shutting down");
+    }
+    let answer = uploading.await.unwrap();
+    assert!(answer.starts_with("HTTP/1.1 503"), "{answer}");
+    assert!(answer.to_ascii_lowercase().contains("connection: close"), "{answer}");
+    assert!(t.elapsed() < Duration::from_secs(2), "{:?}", t.elapsed());
+    // Readiness fails while it drains.
+    let u = url.clone();
+    assert_eq!(tokio::task::spawn_blocking(move || ready(&u)).await.unwrap().0, 503);
+    // The running render finishes.
+    let (status, png) = running.await.unwrap().expect("the running request is answered");
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&png));
+    tokio::time::timeout(Duration::from_secs(30), server).await.expect("serve returns").unwrap().unwrap();
+    let text = scrape(&st).await;
+    let refused = sample(&text, r#"tessel_rejected_requests_total{reason="shutting_down"}"#).unwrap();
+    // Two queued renders, the upload and the readiness check.
+    assert_eq!(refused, 4.0, "{text}");
+    assert_eq!(sample(&text, "tessel_receiving_bytes"), Some(0.0), "{text}");
+    assert_eq!(sample(&text, "tessel_connections_open"), Some(0.0), "{text}");
 }

@@ -1,5 +1,6 @@
 //! Every status code of CONTRACT.md's error table, each provoked by a real request (in-process,
-//! tower `oneshot`). 429 (full queue) and 503 (time budget) are in `http.rs`; 500 (a panic in a
+//! tower `oneshot`; 408 and the receive budget's 503 here too, the slow clients over real
+//! sockets in `slow_clients.rs`). 429 (full queue) and 503 (time budget) are in `http.rs`; 500 (a panic in a
 //! render) is a unit test of `http::render::on_worker`, since no input can make the core panic.
 
 mod common;
@@ -7,6 +8,7 @@ mod common;
 use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
 use common::*;
+use futures_util::StreamExt as _;
 use tessel_core::Limits;
 use tessel_server::http::{AppState, UploadLimits};
 
@@ -101,13 +103,79 @@ async fn status_413_for_a_body_over_the_default_64_mib() {
     problem(s, &h, &b);
 }
 
+/// A body of unknown length that sends `first` and then nothing more.
+fn stalling(first: &'static [u8]) -> Body {
+    let s =
+        futures_util::stream::once(
+            async move { Ok::<_, std::io::Error>(axum::body::Bytes::from_static(first)) },
+        )
+        .chain(futures_util::stream::pending());
+    Body::from_stream(s)
+}
+
+#[tokio::test]
+async fn status_408_for_a_body_that_stops_coming_and_the_connection_is_closed() {
+    let limits = UploadLimits {
+        body_rate: tessel_server::http::intake::BodyRate {
+            timeout: std::time::Duration::from_millis(200),
+            min_rate: 0,
+        },
+        ..UploadLimits::default()
+    };
+    for route in ["/v1/render", "/v1/validate"] {
+        let st = AppState::new(Limits::default(), 1, 1).with_upload_limits(limits);
+        let req = Request::post(route)
+            .header(header::CONTENT_TYPE, "application/json")
+            .body(stalling(b"{ \"image\": "))
+            .unwrap();
+        let t = std::time::Instant::now();
+        let (s, h, b) = send(st, req).await;
+        assert_eq!(s, StatusCode::REQUEST_TIMEOUT, "{route}: {}", String::from_utf8_lossy(&b));
+        assert!(t.elapsed() < std::time::Duration::from_secs(5), "{:?}", t.elapsed());
+        assert_eq!(h[header::CONNECTION], "close");
+        let p = problem(s, &h, &b);
+        assert!(p["detail"].as_str().unwrap().contains("did not arrive in time"), "{p}");
+    }
+}
+
+#[tokio::test]
+async fn status_503_with_retry_after_for_a_body_over_the_receive_budget() {
+    let limits = UploadLimits { max_body_bytes: 4096, receive_budget_bytes: 4096, ..UploadLimits::default() };
+    let st = AppState::new(Limits::default(), 1, 1).with_upload_limits(limits);
+    // A body of unknown length holding the whole budget, stalled: the next one does not fit.
+    let holder = Request::post("/v1/render")
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(stalling(&[b' '; 4096]))
+        .unwrap();
+    let held = tokio::spawn(send(st.clone(), holder));
+    let t = std::time::Instant::now();
+    loop {
+        let (_, _, b) = send(st.clone(), get("/metrics")).await;
+        if String::from_utf8_lossy(&b).contains("tessel_receiving_bytes 4096") {
+            break;
+        }
+        assert!(t.elapsed() < std::time::Duration::from_secs(10), "never held");
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    let (s, h, b) = send(st.clone(), post_json("/v1/render", SMALL)).await;
+    assert_eq!(s, StatusCode::SERVICE_UNAVAILABLE, "{}", String::from_utf8_lossy(&b));
+    assert_eq!(h[header::RETRY_AFTER], "1");
+    let p = problem(s, &h, &b);
+    assert_eq!(p["title"], "Busy receiving", "{p}");
+    // Once it is gone, the budget is free again.
+    held.abort();
+    let _ = held.await;
+    assert_eq!(send(st.clone(), post_json("/v1/render", SMALL)).await.0, StatusCode::OK);
+}
+
 fn post_json_bytes(route: &str, body: Vec<u8>) -> Request<Body> {
     Request::post(route).header(header::CONTENT_TYPE, "application/json").body(Body::from(body)).unwrap()
 }
 
 #[tokio::test]
 async fn status_413_for_a_body_a_part_or_a_part_count_over_the_configured_limits() {
-    let limits = UploadLimits { max_body_bytes: 8192, max_part_bytes: 3000, max_parts: 4 };
+    let limits =
+        UploadLimits { max_body_bytes: 8192, max_part_bytes: 3000, max_parts: 4, ..UploadLimits::default() };
     let st = || AppState::new(Limits::default(), 1, 1).with_upload_limits(limits);
     let scene = textured("a.png");
     let (ok_part, big_part) = (vec![7u8; 2900], vec![7u8; 3001]);

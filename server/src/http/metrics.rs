@@ -7,14 +7,20 @@
 //! |---|---|---|
 //! | `tessel_http_requests_total{method,route,status}` | counter | answered requests; `route` is the route's pattern (`unmatched` for none), status `499` when the client went away first |
 //! | `tessel_render_seconds` | histogram | time on a worker per render (prepare + render), whatever its outcome |
-//! | `tessel_queue_depth` | gauge | renders admitted and not yet on a worker (reading their upload or waiting) |
+//! | `tessel_queue_depth` | gauge | renders admitted (their body read) and waiting for a worker |
 //! | `tessel_renders_running` | gauge | renders on a worker |
-//! | `tessel_rejected_requests_total{reason}` | counter | requests refused at admission: `queue_full` (429) or `shutting_down` (503) |
+//! | `tessel_rejected_requests_total{reason}` | counter | requests refused: `queue_full` (429), `shutting_down` (503), `receive_budget` (503: their body does not fit the receive budget) |
 //! | `tessel_render_workers`, `tessel_queue_capacity` | gauge | the configured pool and queue |
+//! | `tessel_connections_open` | gauge | open client connections |
+//! | `tessel_max_connections` | gauge | the cap on open connections |
+//! | `tessel_receiving_bytes` | gauge | bytes of the receive budget held by bodies being received |
+//! | `tessel_receive_budget_bytes` | gauge | the receive budget |
+//! | `tessel_timeouts_total{kind}` | counter | connections closed by a timeout: `silent` (sent nothing), `idle` (kept alive, sent nothing more), `header`, `body` (408) |
 //!
 //! [`observe`] is the outermost middleware: it times every request, counts it, logs it, and
 //! while the service shuts down answers every route but `/metrics` with 503 itself.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use axum::extract::{MatchedPath, Request, State};
@@ -29,6 +35,7 @@ use prometheus_client::metrics::histogram::{Histogram, exponential_buckets};
 use prometheus_client::registry::Registry;
 
 use super::AppState;
+use super::intake::ReceiveBudget;
 use super::problem::Problem;
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
@@ -43,6 +50,11 @@ struct RejectLabels {
     reason: String,
 }
 
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct TimeoutLabels {
+    kind: String,
+}
+
 /// Why a request was refused at admission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Rejected {
@@ -50,6 +62,46 @@ pub enum Rejected {
     QueueFull,
     /// The service is shutting down (503).
     ShuttingDown,
+    /// The body does not fit the receive budget (503).
+    ReceiveBudget,
+}
+
+impl Rejected {
+    const ALL: [Rejected; 3] = [Rejected::QueueFull, Rejected::ShuttingDown, Rejected::ReceiveBudget];
+
+    fn label(self) -> &'static str {
+        match self {
+            Rejected::QueueFull => "queue_full",
+            Rejected::ShuttingDown => "shutting_down",
+            Rejected::ReceiveBudget => "receive_budget",
+        }
+    }
+}
+
+/// Which timeout closed a connection (`connections.rs`, `intake.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timeout {
+    /// A connection that never sent a byte.
+    Silent,
+    /// A kept-alive connection that sent no byte of another request.
+    Idle,
+    /// A request head that did not arrive in time.
+    Header,
+    /// A request body that did not keep its rate (408).
+    Body,
+}
+
+impl Timeout {
+    const ALL: [Timeout; 4] = [Timeout::Silent, Timeout::Idle, Timeout::Header, Timeout::Body];
+
+    fn label(self) -> &'static str {
+        match self {
+            Timeout::Silent => "silent",
+            Timeout::Idle => "idle",
+            Timeout::Header => "header",
+            Timeout::Body => "body",
+        }
+    }
 }
 
 /// The pixels a response carries, set by the render route (0 for every other answer).
@@ -65,19 +117,25 @@ pub struct Metrics {
     render_seconds: Histogram,
     queue_depth: Gauge,
     running: Gauge,
+    connections: Gauge,
+    timeouts: Family<TimeoutLabels, Counter>,
+    receiving: Arc<ReceiveBudget>,
+    /// Read from `receiving` at each scrape.
+    receiving_bytes: Gauge,
 }
 
 impl Metrics {
-    /// Metrics for a pool of `workers` with `queue` places.
-    pub fn new(workers: usize, queue: usize) -> Self {
+    /// Metrics for a pool of `workers` with `queue` places, `max_connections` connections and
+    /// a receive budget read from `receiving`.
+    pub fn new(workers: usize, queue: usize, max_connections: usize, receiving: Arc<ReceiveBudget>) -> Self {
         let mut registry = Registry::with_prefix("tessel");
         let requests = Family::<RequestLabels, Counter>::default();
         registry.register("http_requests", "Answered HTTP requests by route and status", requests.clone());
         let rejected = Family::<RejectLabels, Counter>::default();
         registry.register("rejected_requests", "Requests refused at admission, by reason", rejected.clone());
-        for reason in ["queue_full", "shutting_down"] {
-            // Both series exist from the start, at 0.
-            let _ = rejected.get_or_create(&RejectLabels { reason: reason.to_owned() });
+        for why in Rejected::ALL {
+            // Every series exists from the start, at 0.
+            let _ = rejected.get_or_create(&RejectLabels { reason: why.label().to_owned() });
         }
         // 5 ms to 41 s: the time budget (30 s by default) falls in the last bucket.
         let render_seconds = Histogram::new(exponential_buckets(0.005, 2.0, 14));
@@ -96,16 +154,52 @@ impl Metrics {
         let q: Gauge = Gauge::default();
         q.set(queue as i64);
         registry.register("queue_capacity", "Renders that may wait beyond the running ones", q);
-        Metrics { registry, requests, rejected, render_seconds, queue_depth, running }
+        let connections = Gauge::default();
+        registry.register("connections_open", "Open client connections", connections.clone());
+        let m: Gauge = Gauge::default();
+        m.set(i64::try_from(max_connections).unwrap_or(i64::MAX));
+        registry.register("max_connections", "The cap on open client connections", m);
+        let receiving_bytes = Gauge::default();
+        registry.register(
+            "receiving_bytes",
+            "Bytes of the receive budget held by request bodies being received",
+            receiving_bytes.clone(),
+        );
+        let b: Gauge = Gauge::default();
+        b.set(i64::try_from(receiving.budget()).unwrap_or(i64::MAX));
+        registry.register("receive_budget_bytes", "Bytes that request bodies may hold while received", b);
+        let timeouts = Family::<TimeoutLabels, Counter>::default();
+        registry.register("timeouts", "Connections closed by a timeout, by kind", timeouts.clone());
+        for kind in Timeout::ALL {
+            let _ = timeouts.get_or_create(&TimeoutLabels { kind: kind.label().to_owned() });
+        }
+        Metrics {
+            registry,
+            requests,
+            rejected,
+            render_seconds,
+            queue_depth,
+            running,
+            connections,
+            timeouts,
+            receiving,
+            receiving_bytes,
+        }
     }
 
     /// Counts a refusal at admission.
     pub fn rejected(&self, why: Rejected) {
-        let reason = match why {
-            Rejected::QueueFull => "queue_full",
-            Rejected::ShuttingDown => "shutting_down",
-        };
-        self.rejected.get_or_create(&RejectLabels { reason: reason.to_owned() }).inc();
+        self.rejected.get_or_create(&RejectLabels { reason: why.label().to_owned() }).inc();
+    }
+
+    /// Counts a connection closed (or a body cut, 408) by a timeout.
+    pub fn timed_out(&self, kind: Timeout) {
+        self.timeouts.get_or_create(&TimeoutLabels { kind: kind.label().to_owned() }).inc();
+    }
+
+    /// Counts a connection as open until the guard is dropped.
+    pub fn connection_open(&self) -> GaugeGuard {
+        GaugeGuard::new(&self.connections)
     }
 
     /// Records one render's time on a worker.
@@ -130,6 +224,7 @@ impl Metrics {
 
     /// The Prometheus text exposition.
     pub fn encode(&self) -> String {
+        self.receiving_bytes.set(i64::try_from(self.receiving.used()).unwrap_or(i64::MAX));
         let mut out = String::new();
         // Writing into a String cannot fail.
         let _ = prometheus_client::encoding::prometheus_text::encode(&mut out, &self.registry);

@@ -31,6 +31,7 @@ use crate::timings::{Stats, Timings};
     ),
     paths(
         super::healthz,
+        super::readyz,
         super::metrics::metrics,
         openapi_json,
         super::default_scene,

@@ -35,9 +35,12 @@ pub struct Problem {
     /// The JSON pointer of the offending scene field, when there is one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pointer: Option<String>,
-    /// Seconds to wait before retrying (429).
+    /// Seconds to wait before retrying (429, some 503).
     #[serde(skip)]
     pub retry_after: Option<u32>,
+    /// Whether the connection is closed after the answer (408).
+    #[serde(skip)]
+    pub close: bool,
 }
 
 impl Problem {
@@ -50,7 +53,14 @@ impl Problem {
             detail: detail.into(),
             pointer: None,
             retry_after: None,
+            close: false,
         }
+    }
+
+    /// The same problem, closing the connection after it is written.
+    pub fn closing(mut self) -> Self {
+        self.close = true;
+        self
     }
 
     /// The body is not what the route takes (400).
@@ -76,6 +86,35 @@ impl Problem {
             "Shutting down",
             "the service is shutting down and takes no new work; retry on another replica",
         )
+    }
+
+    /// The render queue is full: `/readyz` says so (503).
+    pub fn not_ready(retry_after: u32) -> Self {
+        let mut p = Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Not ready",
+            "every render worker is busy and the queue is full; send to another replica",
+        );
+        p.retry_after = Some(retry_after);
+        p
+    }
+
+    /// The bytes being received at once are at their budget (503).
+    pub fn receive_budget(retry_after: u32) -> Self {
+        let mut p = Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Busy receiving",
+            "the service is receiving as many request bodies as it may hold at once; retry later",
+        );
+        p.retry_after = Some(retry_after);
+        p
+    }
+
+    /// The request's body did not arrive in time (408); its connection is closed.
+    pub fn timed_out(detail: impl Into<String>) -> Self {
+        let mut p = Problem::new(StatusCode::REQUEST_TIMEOUT, "Request timeout", detail);
+        p.close = true;
+        p
     }
 
     /// A bug: the detail leaks nothing internal (500).
@@ -127,6 +166,9 @@ impl From<BodyError> for Problem {
             | BodyError::DuplicatePart(_)
             | BodyError::NoScene
             | BodyError::Read(_) => Problem::bad_request(e.to_string()),
+            BodyError::TimedOut { .. } => Problem::timed_out(e.to_string()),
+            BodyError::OverBudget => Problem::receive_budget(1),
+            BodyError::ShuttingDown => Problem::shutting_down().closing(),
         }
     }
 }
@@ -139,6 +181,9 @@ impl IntoResponse for Problem {
         r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/problem+json"));
         if let Some(s) = self.retry_after {
             r.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        if self.close {
+            r.headers_mut().insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
         r
     }

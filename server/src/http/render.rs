@@ -132,6 +132,7 @@ pub(super) async fn on_worker<T: Send + 'static>(
                 (RenderDoc = "application/json"),
             )),
         (status = 400, description = "Not JSON, not multipart, or a bad part", content_type = "application/problem+json", body = Problem),
+        (status = 408, description = "The body did not arrive in time (each byte within the body timeout of the one before, and the minimum rate on average); the connection is closed", content_type = "application/problem+json", body = Problem),
         (status = 404, description = "A map or model the scene uses was not uploaded (the detail names it)", content_type = "application/problem+json", body = Problem),
         (status = 413, description = "The body, a part or a decoded image over its limit", content_type = "application/problem+json", body = Problem),
         (status = 415, description = "An upload in no supported format (PNG, JPEG, EXR, glTF, GLB)", content_type = "application/problem+json", body = Problem),
@@ -139,7 +140,7 @@ pub(super) async fn on_worker<T: Send + 'static>(
         (status = 429, description = "The render queue is full", content_type = "application/problem+json", body = Problem,
             headers(("Retry-After" = u32, description = "Seconds to wait"))),
         (status = 500, description = "A bug; the detail leaks nothing internal", content_type = "application/problem+json", body = Problem),
-        (status = 503, description = "The render ran past its time budget, or the service is shutting down", content_type = "application/problem+json", body = Problem),
+        (status = 503, description = "The render ran past its time budget, the service is shutting down, or the bodies being received at once are at their budget (`Retry-After`)", content_type = "application/problem+json", body = Problem),
     )
 )]
 pub(super) async fn render(
@@ -147,25 +148,41 @@ pub(super) async fn render(
     headers: HeaderMap,
     req: Request,
 ) -> Result<Response, Problem> {
-    // Admission first, before reading the body: a full queue answers at once.
-    let Ok(admitted) = state.admitted.clone().try_acquire_owned() else {
+    // A full queue answers at once, before the body is read; otherwise the body is read whole
+    // (holding no render slot, within the receive budget and at its minimum rate), and only
+    // then does the request take a slot.
+    if !state.can_admit() {
         state.metrics.rejected(Rejected::QueueFull);
         upload::discard_body(req).await;
         return Err(Problem::busy(1));
+    }
+    let body = upload::read_body(req, &state).await?;
+    let parsed = scene::parse_with(&body.scene, &state.limits)?;
+    let Ok(admitted) = state.admitted.clone().try_acquire_owned() else {
+        state.metrics.rejected(Rejected::QueueFull);
+        return Err(Problem::busy(1));
     };
     let queued = state.metrics.queued();
-    let mut body = upload::read_body(req, &state).await?;
-    let parsed = scene::parse_with(&body.scene, &state.limits)?;
-    let warnings = upload::unused_uploads(&parsed, &body.assets);
-    upload::with_defaults(&state, &mut body.assets);
-    let running = state.running.clone().acquire_owned().await.map_err(|_| Problem::internal())?;
+    let upload::Body { assets: mut request_assets, reservation, .. } = body;
+    // Admitted: the body's bytes count against the queue now, not the receive budget.
+    drop(reservation);
+    let warnings = upload::unused_uploads(&parsed, &request_assets);
+    upload::with_defaults(&state, &mut request_assets);
+    // Shutdown answers the renders still waiting at once; the running ones finish.
+    let running = tokio::select! {
+        r = state.running.clone().acquire_owned() => r.map_err(|_| Problem::internal())?,
+        () = state.shutdown.wait() => {
+            state.metrics.rejected(Rejected::ShuttingDown);
+            return Err(Problem::shutting_down());
+        }
+    };
     drop(queued);
     let on_worker_gauge = state.metrics.running();
     let want = Want::from_headers(&headers);
     let cancel = Cancel::with_deadline(Instant::now() + state.limits.render_time);
     let guard = CancelOnDrop(cancel.clone());
     let limits = state.limits.clone();
-    let assets = body.assets;
+    let assets = request_assets;
     let metrics = state.metrics.clone();
     let job = on_worker(move || {
         // The permits go with the render: a cancelled render keeps its worker until it stops.

@@ -1,12 +1,16 @@
 //! Graceful shutdown: on SIGTERM or ctrl-c the service
 //!
 //! 1. marks itself shutting down: every new request but `GET /metrics` is answered 503 (so
-//!    `/healthz` fails and a load balancer stops sending), while in-flight renders go on;
+//!    `/healthz` and `/readyz` fail and a load balancer stops sending), renders waiting in the
+//!    queue are answered 503 at once, and so are requests whose body is still being received
+//!    (their connection is closed); the renders running go on;
 //! 2. keeps accepting for the drain period (`--drain-secs`, default 0), so that a load balancer
 //!    that still sends meanwhile gets a 503 rather than a refused connection;
-//! 3. stops accepting, lets every in-flight request finish (renders end within their time budget)
-//!    and closes idle connections;
-//! 4. returns, at the latest [`GRACE`] past the time budget after the signal.
+//! 3. stops accepting, closes idle connections at once, and lets every request in flight finish
+//!    (a running render ends within its time budget; a request head still arriving, within the
+//!    header timeout), closing each connection after its answer;
+//! 4. returns once every connection is closed, at the latest [`GRACE`] past the drain and the
+//!    render time budget after the signal.
 
 use std::future::Future;
 use std::sync::Arc;
@@ -40,7 +44,8 @@ impl Shutdown {
         self.flag.load(Ordering::SeqCst)
     }
 
-    async fn wait(&self) {
+    /// Resolves once shutdown has begun.
+    pub async fn wait(&self) {
         let started = self.started.notified();
         if !self.is_shutting_down() {
             started.await;
@@ -79,11 +84,12 @@ pub async fn serve_until(
 ) -> std::io::Result<()> {
     let shutdown = state.shutdown.clone();
     let (drain, budget) = (state.drain, state.limits.render_time);
+    let (limits, metrics) = (state.connections, state.metrics.clone());
     let flag = shutdown.clone();
-    let server = axum::serve(listener, app(state)).with_graceful_shutdown(async move {
+    let server = super::connections::serve_connections(listener, app(state), limits, metrics, async move {
         stop.await;
         flag.begin();
-        tracing::info!(target: "tessel", "shutting down: finishing in-flight requests");
+        tracing::info!(target: "tessel", "shutting down: finishing the renders running");
         tokio::time::sleep(drain).await;
     });
     // A connection that never finishes its request must not hold the process forever.
@@ -93,7 +99,8 @@ pub async fn serve_until(
         tracing::warn!(target: "tessel", "shutdown deadline passed with connections still open");
     };
     tokio::select! {
-        r = server => r,
-        () = deadline => Ok(()),
+        () = server => {}
+        () = deadline => {}
     }
+    Ok(())
 }

@@ -3,19 +3,26 @@
 //!
 //! Uploads are streamed: every chunk is counted against its part's limit and the body's limit
 //! as it arrives, before it is kept, so an oversize upload is refused after at most one chunk
-//! beyond its limit (and the raw body is capped by axum's `DefaultBodyLimit` too). Nothing is
+//! beyond its limit (a declared `Content-Length` over the limit is refused before any byte is
+//! read). The body is read within the receive budget and at the minimum rate of [`super::intake`], and
+//! stops at once (503) when the service begins shutting down. Each part is kept in one
+//! allocation of its exact size. Nothing is
 //! written to disk; part names are checked with [`scene::check_asset_name`] and are only ever
 //! keys of the in-memory [`Assets`], never paths.
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Multipart, Request};
 use axum::http::{StatusCode, header};
+use http_body::Body as _;
 use http_body_util::BodyExt as _;
 use tessel_core::{Assets, scene};
 
 use super::AppState;
+use super::intake::{BodyRate, Outcome, Reservation, Stopped, TimedBody};
+use super::metrics::{Rejected, Timeout};
 
 /// Limits on a request body (CONTRACT.md, "Default limits").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,11 +33,21 @@ pub struct UploadLimits {
     pub max_part_bytes: usize,
     /// Most parts in a multipart body (the scene and every upload).
     pub max_parts: usize,
+    /// The bytes of all bodies being received at once ([`super::intake::ReceiveBudget`]).
+    pub receive_budget_bytes: u64,
+    /// How fast a body must arrive ([`BodyRate`]).
+    pub body_rate: BodyRate,
 }
 
 impl Default for UploadLimits {
     fn default() -> Self {
-        UploadLimits { max_body_bytes: 64 << 20, max_part_bytes: 64 << 20, max_parts: 256 }
+        UploadLimits {
+            max_body_bytes: 64 << 20,
+            max_part_bytes: 64 << 20,
+            max_parts: 256,
+            receive_budget_bytes: 512 << 20,
+            body_rate: BodyRate::default(),
+        }
     }
 }
 
@@ -83,6 +100,24 @@ pub enum BodyError {
     /// The body could not be read.
     #[error("cannot read the request body: {0}")]
     Read(String),
+    /// The body did not keep its rate (408).
+    #[error(
+        "the request body did not arrive in time: each byte is due within {} s of the one before, \
+         and {} bytes a second on average after the first {} s",
+        rate.timeout.as_secs_f64(),
+        rate.min_rate,
+        rate.timeout.as_secs_f64()
+    )]
+    TimedOut {
+        /// The rate it did not keep.
+        rate: BodyRate,
+    },
+    /// The body does not fit the receive budget (503).
+    #[error("the service is receiving as many request bodies as it may hold at once")]
+    OverBudget,
+    /// The service began shutting down while the body was read (503).
+    #[error("the service is shutting down")]
+    ShuttingDown,
 }
 
 /// A request's scene and uploads.
@@ -91,22 +126,73 @@ pub(super) struct Body {
     pub scene: Bytes,
     /// The uploads, by part name.
     pub assets: Assets,
+    /// The body's bytes of the receive budget, held until the request is admitted or dropped.
+    pub reservation: Arc<Mutex<Reservation>>,
 }
 
-/// Reads a JSON or multipart body within `state`'s [`UploadLimits`].
+/// Reads a JSON or multipart body within `state`'s [`UploadLimits`], its receive budget and its
+/// body rate; stops with [`BodyError::ShuttingDown`] when the service begins shutting down.
 pub(super) async fn read_body(req: Request, state: &AppState) -> Result<Body, BodyError> {
+    let limits = state.upload;
+    // hyper knows a declared length exactly (and has refused a malformed one).
+    let declared = req.body().size_hint().exact();
+    if declared.is_some_and(|n| n > limits.max_body_bytes as u64) {
+        discard_body(req).await;
+        return Err(BodyError::BodyTooLarge { limit: limits.max_body_bytes });
+    }
+    let Some(reservation) = state.receiving.reserve(declared.unwrap_or(0)) else {
+        state.metrics.rejected(Rejected::ReceiveBudget);
+        discard_body(req).await;
+        return Err(BodyError::OverBudget);
+    };
+    let reservation = Arc::new(Mutex::new(reservation));
+    let outcome = Outcome::default();
+    // A body of unknown length grows its reservation as it comes.
+    let growing = declared.is_none().then(|| reservation.clone());
+    let req =
+        req.map(|b| axum::body::Body::new(TimedBody::new(b, limits.body_rate, growing, outcome.clone())));
+    let read = tokio::select! {
+        r = read_parts(req, state, declared) => r,
+        () = state.shutdown.wait() => {
+            state.metrics.rejected(Rejected::ShuttingDown);
+            Err(BodyError::ShuttingDown)
+        }
+    };
+    // The body's own verdict first: the extractors wrap its errors.
+    match outcome.get() {
+        Stopped::TimedOut => {
+            state.metrics.timed_out(Timeout::Body);
+            Err(BodyError::TimedOut { rate: limits.body_rate })
+        }
+        Stopped::OverBudget => {
+            state.metrics.rejected(Rejected::ReceiveBudget);
+            Err(BodyError::OverBudget)
+        }
+        Stopped::No => read.map(|(scene, assets)| Body { scene, assets, reservation }),
+    }
+}
+
+async fn read_parts(
+    req: Request,
+    state: &AppState,
+    declared: Option<u64>,
+) -> Result<(Bytes, Assets), BodyError> {
     let limits = state.upload;
     let ct = req.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
     if !ct.trim_start().to_ascii_lowercase().starts_with("multipart/") {
         // The whole body is the scene, refused once it grows past the limit.
-        let bytes = Bytes::from_request(req, state).await.map_err(|e| {
-            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                BodyError::BodyTooLarge { limit: limits.max_body_bytes }
-            } else {
-                BodyError::Read(e.body_text())
+        let mut scene = Vec::with_capacity(declared.map_or(0, |n| n as usize));
+        let mut body = req.into_body();
+        while let Some(frame) = body.frame().await {
+            let frame = frame.map_err(|e| BodyError::Read(e.to_string()))?;
+            if let Ok(data) = frame.into_data() {
+                if scene.len() + data.len() > limits.max_body_bytes {
+                    return Err(BodyError::BodyTooLarge { limit: limits.max_body_bytes });
+                }
+                scene.extend_from_slice(&data);
             }
-        })?;
-        return Ok(Body { scene: bytes, assets: Assets::new() });
+        }
+        return Ok((Bytes::from(scene), Assets::new()));
     }
     let mut mp =
         Multipart::from_request(req, state).await.map_err(|e| BodyError::NotMultipart(e.body_text()))?;
@@ -133,16 +219,22 @@ pub(super) async fn read_body(req: Request, state: &AppState) -> Result<Body, Bo
         if (name == "scene" && scene.is_some()) || assets.get(&name).is_some() {
             return Err(BodyError::DuplicatePart(name));
         }
-        let mut bytes = Vec::new();
+        // The chunks as they come, then one allocation of the part's exact size.
+        let (mut chunks, mut len) = (Vec::new(), 0usize);
         while let Some(chunk) = field.chunk().await.map_err(multipart_error)? {
             total += chunk.len();
             if total > limits.max_body_bytes {
                 return Err(BodyError::BodyTooLarge { limit: limits.max_body_bytes });
             }
-            if bytes.len() + chunk.len() > limits.max_part_bytes {
+            if len + chunk.len() > limits.max_part_bytes {
                 return Err(BodyError::PartTooLarge { name, limit: limits.max_part_bytes });
             }
-            bytes.extend_from_slice(&chunk);
+            len += chunk.len();
+            chunks.push(chunk);
+        }
+        let mut bytes = Vec::with_capacity(len);
+        for c in chunks {
+            bytes.extend_from_slice(&c);
         }
         if name == "scene" {
             scene = Some(Bytes::from(bytes));
@@ -151,7 +243,7 @@ pub(super) async fn read_body(req: Request, state: &AppState) -> Result<Body, Bo
         }
     }
     let scene = scene.ok_or(BodyError::NoScene)?;
-    Ok(Body { scene, assets })
+    Ok((scene, assets))
 }
 
 /// Most of a refused request's body read and discarded before the refusal is sent.

@@ -17,7 +17,10 @@ pub fn fixtures() -> PathBuf {
 /// A command for the binary with no `TESSEL_*` or `RUST_LOG` settings from the caller's
 /// environment.
 pub fn tessel() -> Command {
-    let mut c = Command::new(BIN);
+    without_settings(Command::new(BIN))
+}
+
+fn without_settings(mut c: Command) -> Command {
     for (k, _) in std::env::vars_os() {
         if let Some(k) = k.to_str()
             && (k.starts_with("TESSEL_") || k == "RUST_LOG")
@@ -43,11 +46,23 @@ impl Server {
 
     /// The same with `TESSEL_*` settings in its environment.
     pub fn start_with_env(args: &[&str], env: &[(&str, &str)]) -> Server {
-        let mut child = tessel()
-            .args(["serve", "--addr", "127.0.0.1:0"])
-            .args(args)
+        let mut c = tessel();
+        c.args(["serve", "--addr", "127.0.0.1:0"]).args(args).envs(env.iter().copied());
+        Server::spawn(c)
+    }
+
+    /// The same under an open-files limit of `nofile` (soft and hard, set by the shell's
+    /// `ulimit -n` before it runs the binary).
+    pub fn start_with_nofile(nofile: u32, args: &[&str]) -> Server {
+        let mut sh = without_settings(Command::new("sh"));
+        sh.arg("-c").arg(format!("ulimit -n {nofile} && exec \"$0\" \"$@\"")).arg(BIN);
+        sh.args(["serve", "--addr", "127.0.0.1:0"]).args(args);
+        Server::spawn(sh)
+    }
+
+    fn spawn(mut c: Command) -> Server {
+        let mut child = c
             .env("TESSEL_LOG", "info")
-            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
