@@ -276,6 +276,7 @@ pub fn init_logging() {
 
 fn run_serve(args: ServeArgs) -> Result<(), Fail> {
     init_logging();
+    crate::allocator::configure();
     let workers = args.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if workers == 0 {
         return Err(Fail(2, "--workers must be at least 1".to_owned()));

@@ -183,6 +183,7 @@ pub(super) async fn render(
     let guard = CancelOnDrop(cancel.clone());
     let limits = state.limits.clone();
     let assets = request_assets;
+    let uploaded: usize = assets.names().filter_map(|n| assets.get(n)).map(<[u8]>::len).sum();
     let metrics = state.metrics.clone();
     let job = on_worker(move || {
         // The permits go with the render: a cancelled render keeps its worker until it stops.
@@ -197,6 +198,11 @@ pub(super) async fn render(
         })();
         // Observed here, so a render whose client went away is counted too.
         metrics.observe_render(t.elapsed().as_secs_f64());
+        // Large uploads and what was decoded from them are freed by now: hand their pages back.
+        drop((assets, parsed));
+        if uploaded >= crate::allocator::GIVE_BACK_AFTER_BYTES {
+            crate::allocator::give_back();
+        }
         result
     });
     let result = job.await?;

@@ -6,7 +6,7 @@
 //! beyond its limit (a declared `Content-Length` over the limit is refused before any byte is
 //! read). The body is read within the receive budget and at the minimum rate of [`super::intake`], and
 //! stops at once (503) when the service begins shutting down. Each part is kept in one
-//! allocation of its exact size. Nothing is
+//! allocation, shrunk to its size. Nothing is
 //! written to disk; part names are checked with [`scene::check_asset_name`] and are only ever
 //! keys of the in-memory [`Assets`], never paths.
 
@@ -219,23 +219,22 @@ async fn read_parts(
         if (name == "scene" && scene.is_some()) || assets.get(&name).is_some() {
             return Err(BodyError::DuplicatePart(name));
         }
-        // The chunks as they come, then one allocation of the part's exact size.
-        let (mut chunks, mut len) = (Vec::new(), 0usize);
+        // Room for the rest of a declared body (capped by the part limit), so that a large
+        // part is one allocation that never moves, then shrunk to its size: growing by
+        // doubling instead leaves every smaller copy behind in the allocator's arenas.
+        let room = declared.map_or(0, |n| (n as usize).saturating_sub(total).min(limits.max_part_bytes));
+        let mut bytes = Vec::with_capacity(room);
         while let Some(chunk) = field.chunk().await.map_err(multipart_error)? {
             total += chunk.len();
             if total > limits.max_body_bytes {
                 return Err(BodyError::BodyTooLarge { limit: limits.max_body_bytes });
             }
-            if len + chunk.len() > limits.max_part_bytes {
+            if bytes.len() + chunk.len() > limits.max_part_bytes {
                 return Err(BodyError::PartTooLarge { name, limit: limits.max_part_bytes });
             }
-            len += chunk.len();
-            chunks.push(chunk);
+            bytes.extend_from_slice(&chunk);
         }
-        let mut bytes = Vec::with_capacity(len);
-        for c in chunks {
-            bytes.extend_from_slice(&c);
-        }
+        bytes.shrink_to_fit();
         if name == "scene" {
             scene = Some(Bytes::from(bytes));
         } else {
