@@ -389,3 +389,99 @@ fn figures_with_the_default_timeouts() {
     );
     assert_eq!(ok, sent);
 }
+
+/// A render answering a float EXR of 2048² pixels of noise (64 MiB, beyond what the kernel's
+/// socket buffers hold): the request's bytes, ready to write.
+fn big_answer_request() -> Vec<u8> {
+    let mut png = std::io::Cursor::new(Vec::new());
+    let mut seed = 0x2545_f491_u32;
+    image::RgbImage::from_fn(256, 256, |_, _| {
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed >> 24) as u8
+        };
+        image::Rgb([next(), next(), next()])
+    })
+    .write_to(&mut png, image::ImageFormat::Png)
+    .unwrap();
+    let scene = r#"{ "image": { "width": 2048, "height": 2048, "encoding": "linear" },
+      "camera": { "eye": [0, 0, 1], "target": [0, 0, 0], "fov_y": 90 },
+      "materials": { "m": { "unlit": true, "texture": { "map": "noise.png", "filter": "nearest" } } },
+      "objects": [ { "mesh": { "plane": { "size": [4, 4] } }, "transform": { "rotate_x": 90 }, "material": "m" } ] }"#;
+    let (ct, body) = common::multipart(&[("scene", scene.as_bytes()), ("noise.png", &png.into_inner())]);
+    let mut req = format!(
+        "POST /v1/render HTTP/1.1\r\nHost: x\r\nAccept: image/x-exr\r\nContent-Type: {ct}\r\nContent-Length: {}\r\n\r\n",
+        body.len()
+    )
+    .into_bytes();
+    req.extend_from_slice(&body);
+    req
+}
+
+/// Sends `req` and reads the answer's head; returns the stream, the status line, the body's
+/// declared length and the body bytes read with the head.
+fn send_and_read_head(addr: &str, req: &[u8]) -> (TcpStream, String, usize, usize) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    s.write_all(req).unwrap();
+    let mut head = Vec::new();
+    let mut buf = [0u8; 16 << 10];
+    let end = loop {
+        let n = s.read(&mut buf).unwrap();
+        assert!(n > 0, "closed before the head: {}", String::from_utf8_lossy(&head));
+        head.extend_from_slice(&buf[..n]);
+        if let Some(at) = head.windows(4).position(|w| w == b"\r\n\r\n") {
+            break at + 4;
+        }
+    };
+    let text = String::from_utf8_lossy(&head[..end]).into_owned();
+    let length = text
+        .lines()
+        .find_map(|l| {
+            l.to_ascii_lowercase().strip_prefix("content-length:").map(|v| v.trim().parse().unwrap())
+        })
+        .expect("a content-length");
+    (s, text.lines().next().unwrap().to_owned(), length, head.len() - end)
+}
+
+#[test]
+fn a_slow_reader_gets_its_whole_answer_and_one_that_stops_reading_is_cut_at_the_idle_timeout() {
+    let server = Server::start(&["--idle-timeout-secs", "1", "--header-timeout-secs", "2"]);
+    let a = addr(&server);
+    let req = big_answer_request();
+    // Reads 2 MiB every 100 ms (20 MiB/s): slower than the service writes, never stalled 1 s.
+    let (mut s, status, length, mut got) = send_and_read_head(&a, &req);
+    assert!(status.starts_with("HTTP/1.1 200"), "{status}");
+    assert!(length > 32 << 20, "the answer is {length} bytes: too small to fill the socket buffers");
+    let mut buf = vec![0u8; 2 << 20];
+    while got < length {
+        std::thread::sleep(Duration::from_millis(100));
+        let mut chunk = 0;
+        while chunk < buf.len() && got < length {
+            let want = (buf.len() - chunk).min(length - got);
+            let n = s.read(&mut buf[..want]).unwrap();
+            assert!(n > 0, "cut after {got} of {length} bytes");
+            chunk += n;
+            got += n;
+        }
+    }
+    assert_eq!(got, length);
+    // Stops reading after the head: once the socket buffers are full its answer stalls, and the
+    // connection is closed about a second later.
+    let (mut s, status, length, head_body) = send_and_read_head(&a, &req);
+    assert!(status.starts_with("HTTP/1.1 200"), "{status}");
+    std::thread::sleep(Duration::from_secs(6));
+    let (mut got, t) = (head_body, Instant::now());
+    loop {
+        match s.read(&mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => got += n,
+        }
+    }
+    assert!(got < length, "the stalled reader got all {length} bytes");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    let m = wait_until_idle(&server);
+    assert!(timeouts(&m, "idle") >= 1.0, "{m}");
+}

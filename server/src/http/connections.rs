@@ -12,10 +12,11 @@
 //!   complete this long after the connection became ready for them (it opened, or it answered
 //!   the request before). hyper's `header_read_timeout` starts its timer as soon as it waits for
 //!   a request head, before the first byte, so it covers a connection that sends nothing too.
-//! - **Idle timeout** (`--idle-timeout-secs`, 5 s): a connection that has sent no byte of a new
-//!   request for this long since it opened or since its last answer was written is closed (it
-//!   holds no request, so nothing is lost). With an idle timeout above the header timeout the
-//!   header timeout closes idle connections first.
+//! - **Idle timeout** (`--idle-timeout-secs`, 5 s): a connection that holds no request (nor part
+//!   of one) and has moved no byte either way for this long is closed: one that opened and sent
+//!   nothing, a kept-alive one between requests, and one whose client stopped reading its
+//!   answer. Nothing is lost: it holds no request. With an idle timeout above the header
+//!   timeout, the header timeout closes idle connections first.
 //! - **Body rate** ([`super::intake`]): enforced where bodies are read; a slow body is answered
 //!   408 with `Connection: close`.
 //!
@@ -102,11 +103,20 @@ pub fn raise_nofile(wanted: usize) -> usize {
 struct Activity {
     /// Requests being answered (their response body not yet dropped).
     busy: usize,
-    /// Since when the connection has held no request and sent no byte (`None`: it is busy or
-    /// has sent part of a request).
-    idle_since: Option<Instant>,
+    /// When the connection last moved a byte either way, or began or ended a request.
+    last: Instant,
+    /// Whether it has read a byte while it held no request: part of a new request head, which
+    /// the header timeout bounds.
+    partial: bool,
     /// Requests begun on it.
     requests: u64,
+}
+
+impl Activity {
+    /// Whether the idle timeout applies now: no request, no partial head.
+    fn free(&self) -> bool {
+        self.busy == 0 && !self.partial
+    }
 }
 
 type Shared = Arc<Mutex<Activity>>;
@@ -115,10 +125,20 @@ fn lock(a: &Shared) -> std::sync::MutexGuard<'_, Activity> {
     a.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// The connection's socket, noting when bytes arrive.
+/// The connection's socket, noting when bytes move.
 struct Watched {
     inner: TcpStream,
     activity: Shared,
+}
+
+impl Watched {
+    fn moved(&self, read: bool) {
+        let mut g = lock(&self.activity);
+        g.last = Instant::now();
+        if read && g.busy == 0 {
+            g.partial = true;
+        }
+    }
 }
 
 impl AsyncRead for Watched {
@@ -130,7 +150,7 @@ impl AsyncRead for Watched {
         let before = buf.filled().len();
         let r = Pin::new(&mut self.inner).poll_read(cx, buf);
         if buf.filled().len() > before {
-            lock(&self.activity).idle_since = None;
+            self.moved(true);
         }
         r
     }
@@ -138,7 +158,11 @@ impl AsyncRead for Watched {
 
 impl AsyncWrite for Watched {
     fn poll_write(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.inner).poll_write(cx, buf)
+        let r = Pin::new(&mut self.inner).poll_write(cx, buf);
+        if matches!(r, Poll::Ready(Ok(n)) if n > 0) {
+            self.moved(false);
+        }
+        r
     }
 
     fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
@@ -154,7 +178,11 @@ impl AsyncWrite for Watched {
         cx: &mut Context<'_>,
         bufs: &[io::IoSlice<'_>],
     ) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.inner).poll_write_vectored(cx, bufs)
+        let r = Pin::new(&mut self.inner).poll_write_vectored(cx, bufs);
+        if matches!(r, Poll::Ready(Ok(n)) if n > 0) {
+            self.moved(false);
+        }
+        r
     }
 
     fn is_write_vectored(&self) -> bool {
@@ -163,7 +191,8 @@ impl AsyncWrite for Watched {
 }
 
 /// Marks its connection busy while it lives: from a request's head until its response body
-/// has been written (hyper drops the body then) or abandoned.
+/// has been handed to hyper whole (or abandoned). The answer's bytes still being written after
+/// that keep the connection from being idle as long as they move.
 struct Busy(Shared);
 
 impl Busy {
@@ -171,7 +200,8 @@ impl Busy {
         let mut g = lock(a);
         g.busy += 1;
         g.requests += 1;
-        g.idle_since = None;
+        g.partial = false;
+        g.last = Instant::now();
         drop(g);
         Busy(a.clone())
     }
@@ -181,9 +211,7 @@ impl Drop for Busy {
     fn drop(&mut self) {
         let mut g = lock(&self.0);
         g.busy -= 1;
-        if g.busy == 0 {
-            g.idle_since = Some(Instant::now());
-        }
+        g.last = Instant::now();
     }
 }
 
@@ -213,19 +241,18 @@ impl http_body::Body for BusyBody {
     }
 }
 
-/// Resolves once the connection has been idle for `idle` (it holds no request and has sent
-/// nothing since), with whether it never sent a request at all.
+/// Resolves once the connection has been idle for `idle` (it holds no request nor part of one,
+/// and has moved no byte since), with whether it never sent a request at all.
 async fn idle_for(activity: &Shared, idle: Duration) -> bool {
     loop {
-        let (since, requests) = {
+        let (free, last, requests) = {
             let g = lock(activity);
-            (g.idle_since, g.requests)
+            (g.free(), g.last, g.requests)
         };
-        match since {
-            Some(t) if Instant::now() >= t + idle => return requests == 0,
-            Some(t) => tokio::time::sleep_until(t + idle).await,
-            None => tokio::time::sleep(idle).await,
+        if free && Instant::now() >= last + idle {
+            return requests == 0;
         }
+        tokio::time::sleep_until(if free { last + idle } else { Instant::now() + idle }).await;
     }
 }
 
@@ -294,7 +321,7 @@ async fn serve_one(
 ) {
     let _open = metrics.connection_open();
     let activity: Shared =
-        Arc::new(Mutex::new(Activity { busy: 0, idle_since: Some(Instant::now()), requests: 0 }));
+        Arc::new(Mutex::new(Activity { busy: 0, last: Instant::now(), partial: false, requests: 0 }));
     let io = TokioIo::new(Watched { inner: stream, activity: activity.clone() });
     let svc_activity = activity.clone();
     let service = hyper::service::service_fn(move |req: Request<Incoming>| {
@@ -310,17 +337,16 @@ async fn serve_one(
     let conn = builder.serve_connection(io, service);
     tokio::pin!(conn);
     let mut graceful = false;
-    // A connection that is closing may no longer be closed for being idle.
     loop {
         tokio::select! {
             r = conn.as_mut() => {
                 if let Err(e) = r {
                     if e.is_timeout() {
                         let g = lock(&activity);
-                        let kind = match (g.idle_since, g.requests) {
-                            (Some(_), 0) => Timeout::Silent,
-                            (Some(_), _) => Timeout::Idle,
-                            (None, _) => Timeout::Header,
+                        let kind = match (g.partial, g.requests) {
+                            (true, _) => Timeout::Header,
+                            (false, 0) => Timeout::Silent,
+                            (false, _) => Timeout::Idle,
                         };
                         drop(g);
                         metrics.timed_out(kind);
@@ -330,15 +356,22 @@ async fn serve_one(
                 }
                 return;
             }
-            silent = idle_for(&activity, limits.idle_timeout), if !graceful => {
+            silent = idle_for(&activity, limits.idle_timeout) => {
                 metrics.timed_out(if silent { Timeout::Silent } else { Timeout::Idle });
                 // Idle: no request is lost by dropping it.
                 return;
             }
             _ = closing.wait_for(|c| *c), if !graceful => {
-                if lock(&activity).idle_since.is_some() {
+                let untouched = {
+                    let g = lock(&activity);
+                    g.requests == 0 && g.free()
+                };
+                if untouched {
+                    // It never sent a byte: nothing to finish.
                     return;
                 }
+                // hyper finishes the request in flight, or the answer it is writing, then
+                // closes (at once when it waits for a next request).
                 conn.as_mut().graceful_shutdown();
                 graceful = true;
             }
