@@ -7,7 +7,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::binary::*;
-use common::unbase64;
+use common::{SLOW, unbase64};
 use ureq::unversioned::multipart::Form;
 
 fn rgba(bytes: &[u8]) -> image::RgbaImage {
@@ -137,9 +137,6 @@ fn wait_metric(url: &str, key: &str, want: &str, limit: Duration) -> Duration {
         std::thread::sleep(Duration::from_millis(5));
     }
 }
-
-const SLOW: &str = r#"{ "image": { "width": 4096, "height": 4096, "samples": 16 },
-  "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
 
 #[test]
 fn a_client_that_disconnects_frees_its_worker_over_a_real_socket() {
@@ -279,4 +276,63 @@ fn a_refused_upload_still_being_sent_reads_its_429_not_a_reset() {
         assert!(text.starts_with("HTTP/1.1 429"), "{text}");
     }
     assert_eq!(busy.join().unwrap().status, 200);
+}
+
+/// Every `tessel serve` flag with its variable, as its `--help` lists them.
+fn serve_flags() -> Vec<(String, String)> {
+    let o = tessel().args(["serve", "--help"]).output().unwrap();
+    assert!(o.status.success());
+    let help = String::from_utf8(o.stdout).unwrap();
+    // clap prints `--flag <VALUE>` on one line and `[env: NAME=]` at the end of its text.
+    let mut flags = Vec::new();
+    let mut current: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if let Some(rest) = t.strip_prefix("--") {
+            current = Some(format!("--{}", rest.split([' ', '=']).next().unwrap()));
+        }
+        if let (Some(flag), Some(at)) = (&current, t.find("[env: ")) {
+            let var = t[at + 6..].split(['=', ']']).next().unwrap().to_owned();
+            flags.push((flag.clone(), var));
+            current = None;
+        }
+    }
+    flags
+}
+
+#[test]
+fn every_serve_flag_is_in_deploy_md_with_its_variable_and_every_row_is_a_flag() {
+    let flags = serve_flags();
+    assert!(flags.len() >= 24, "{flags:?}");
+    let deploy = std::fs::read_to_string(fixtures().join("../DEPLOY.md")).unwrap();
+    let rows: Vec<(String, String)> = deploy
+        .lines()
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let flag = cells.get(1)?.strip_prefix('`')?.strip_suffix('`')?;
+            let var = cells.get(2)?.strip_prefix('`')?.strip_suffix('`')?;
+            (flag.starts_with("--") && var.starts_with("TESSEL_")).then(|| (flag.to_owned(), var.to_owned()))
+        })
+        .collect();
+    for f in &flags {
+        assert!(rows.contains(f), "{f:?} is a flag of `tessel serve` but not a row of DEPLOY.md's table");
+    }
+    for r in &rows {
+        assert!(flags.contains(r), "DEPLOY.md lists {r:?}, which `tessel serve` does not take");
+    }
+}
+
+#[test]
+fn connection_and_body_settings_that_cannot_work_are_usage_errors() {
+    for args in [
+        &["--header-timeout-secs", "0"][..],
+        &["--idle-timeout-secs", "-1"],
+        &["--body-timeout-secs", "nan"],
+        &["--max-connections", "0"],
+        // A budget smaller than the largest body could never receive it.
+        &["--max-body-bytes", "2048", "--receive-budget-bytes", "1024"],
+    ] {
+        let o = tessel().args(["serve", "--addr", "127.0.0.1:0"]).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
 }

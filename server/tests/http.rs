@@ -7,7 +7,7 @@ use tessel_server::http::AppState;
 
 mod common;
 
-use common::{SMALL, multipart, post_json, render_in_process, send, state, unbase64};
+use common::{SLOW, SMALL, multipart, post_json, render_in_process, send, state, unbase64};
 
 fn problem(bytes: &[u8]) -> serde_json::Value {
     serde_json::from_slice(bytes).expect("a problem document")
@@ -177,9 +177,7 @@ async fn a_full_queue_is_429_with_retry_after_at_once() {
     let st = AppState::new(Limits::default(), 1, 0);
     let held = st.clone();
     // Occupy the one admission slot with a slow render, then ask again.
-    let slow = r#"{ "image": { "width": 2048, "height": 2048, "samples": 16 },
-      "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
-    let first = tokio::spawn(async move { send(held, post_json("/v1/render", slow)).await.0 });
+    let first = tokio::spawn(async move { send(held, post_json("/v1/render", SLOW)).await.0 });
     tokio::time::sleep(std::time::Duration::from_millis(200)).await;
     let t = std::time::Instant::now();
     let (s, h, b) = send(st, post_json("/v1/render", SMALL)).await;
@@ -192,10 +190,8 @@ async fn a_full_queue_is_429_with_retry_after_at_once() {
 #[tokio::test]
 async fn a_client_that_disconnects_frees_its_worker() {
     let st = AppState::new(Limits::default(), 1, 0);
-    let slow = r#"{ "image": { "width": 4096, "height": 4096, "samples": 16 },
-      "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
     let held = st.clone();
-    let first = tokio::spawn(async move { send(held, post_json("/v1/render", slow)).await });
+    let first = tokio::spawn(async move { send(held, post_json("/v1/render", SLOW)).await });
     tokio::time::sleep(std::time::Duration::from_millis(300)).await;
     // While it renders, the one worker is taken.
     assert_eq!(send(st.clone(), post_json("/v1/render", SMALL)).await.0, StatusCode::TOO_MANY_REQUESTS);

@@ -62,9 +62,16 @@ pub fn multipart(parts: &[(&str, &[u8])]) -> (String, Vec<u8>) {
 pub const SMALL: &str = r#"{ "image": { "width": 32, "height": 24 },
   "objects": [ { "mesh": { "sphere": { "radius": 1 } }, "transform": { "translate": [0, 0, -4] } } ] }"#;
 
-/// A scene that takes a while (a second or more here): 2048² pixels, 16 samples.
+/// A render that keeps a worker busy for seconds (about 2 s alone on this project's 2-core
+/// machine, 130 MiB): 2048² pixels of 16 samples, each shaded with a 16× anisotropic lookup.
+/// (A plain sphere at 4096² now renders in under a second, too short for the tests using it.)
 pub const SLOW: &str = r#"{ "image": { "width": 2048, "height": 2048, "samples": 16 },
-  "objects": [ { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "transform": { "translate": [0, 0, -3] } } ] }"#;
+  "camera": { "eye": [0, 1, 4], "target": [0, 0, 0] },
+  "lights": [ { "directional": { "direction": [-0.5, -1, -0.4] } } ],
+  "maps": { "tiles": { "checker": { "size": 1024, "checks": 64 } } },
+  "materials": { "m": { "texture": { "map": "tiles", "filter": "anisotropic", "anisotropy": 16 } } },
+  "objects": [ { "mesh": { "plane": { "size": [200, 200] } }, "material": "m" },
+               { "mesh": { "sphere": { "radius": 1, "segments": 256, "rings": 128 } }, "material": "m" } ] }"#;
 
 /// A scene texturing a plane with the upload `name` (unlit, nearest, linear encoding).
 pub fn textured(name: &str) -> String {
