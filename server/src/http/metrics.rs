@@ -257,8 +257,9 @@ impl Drop for GaugeGuard {
     summary = "Prometheus metrics",
     description = "Prometheus text format 0.0.4: `tessel_http_requests_total{method,route,status}`, \
         `tessel_render_seconds` (histogram), `tessel_queue_depth`, `tessel_renders_running`, \
-        `tessel_rejected_requests_total{reason}`, `tessel_render_workers`, `tessel_queue_capacity`. \
-        Answered while the service shuts down too.",
+        `tessel_rejected_requests_total{reason}`, `tessel_render_workers`, `tessel_queue_capacity`, \
+        `tessel_connections_open`, `tessel_max_connections`, `tessel_receiving_bytes`, \
+        `tessel_receive_budget_bytes`, `tessel_timeouts_total{kind}`. Answered while the service shuts down too.",
     responses((status = 200, description = "The metrics", content_type = "text/plain; version=0.0.4", body = String))
 )]
 pub(super) async fn metrics(State(state): State<AppState>) -> Response {
