@@ -247,7 +247,9 @@ pub fn drawable(o: Object, pointer: &str) -> Drawable {
         model: o.model,
         normal_matrix,
         material: o.material,
+        // The harness gives culling in screen space, as the rasterizer takes it.
         cull: o.cull,
+        mirrored: false,
         pointer: pointer.to_owned(),
     }
 }

@@ -63,6 +63,7 @@ pub fn render_layer(
             model: o.model,
             normal_matrix: o.normal_matrix,
             material: o.material,
+            mirrored: o.mirrored,
             first_id,
         });
         first_id += o.mesh.triangle_count() as u32;

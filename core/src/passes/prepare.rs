@@ -40,8 +40,11 @@ pub struct Drawable {
     pub normal_matrix: Mat3,
     /// Shading parameters.
     pub material: SurfaceMaterial,
-    /// Face culling.
+    /// Face culling, in screen space: already swapped for a mirrored model.
     pub cull: Cull,
+    /// Whether the model matrix mirrors (negative determinant): the mesh's front faces, counter-
+    /// clockwise in object space, are clockwise on screen (glTF 2.0, "Transformations").
+    pub mirrored: bool,
     /// JSON pointer of the scene object it comes from.
     pub pointer: String,
 }
@@ -341,10 +344,22 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                     limit: limits.max_triangles,
                 });
             }
-            let normal_matrix = Mat3::from_mat4(model).inverse().transpose();
+            let linear = Mat3::from_mat4(model);
+            let normal_matrix = linear.inverse().transpose();
             let normal_matrix = if normal_matrix.is_finite() { normal_matrix } else { Mat3::IDENTITY };
+            // Only the sign counts (a model scaled down a thousandfold has a tiny determinant).
+            let mirrored = linear.determinant() < 0.0;
+            let cull = if mirrored { cull.mirrored() } else { cull };
             let k = objects.len();
-            objects.push(Drawable { mesh, model, normal_matrix, material, cull, pointer: pointer.clone() });
+            objects.push(Drawable {
+                mesh,
+                model,
+                normal_matrix,
+                material,
+                cull,
+                mirrored,
+                pointer: pointer.clone(),
+            });
             match layers.iter_mut().find(|l| l.name == obj.layer) {
                 Some(l) => l.objects.push(k),
                 None => layers.push(LayerPlan { name: obj.layer.clone(), objects: vec![k] }),

@@ -59,6 +59,18 @@ pub enum Cull {
     Front,
 }
 
+impl Cull {
+    /// The same faces of a mesh drawn mirrored (a model matrix of negative determinant, which
+    /// turns its counter-clockwise faces clockwise on screen): back and front swap.
+    pub fn mirrored(self) -> Cull {
+        match self {
+            Cull::None => Cull::None,
+            Cull::Back => Cull::Front,
+            Cull::Front => Cull::Back,
+        }
+    }
+}
+
 /// The sample grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Viewport {

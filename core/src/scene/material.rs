@@ -158,7 +158,8 @@ impl Default for Material {
     }
 }
 
-/// Face culling. Front faces wind counter-clockwise on screen (as glTF).
+/// Face culling. Front faces wind counter-clockwise in object space: on screen too, unless the
+/// object's transform mirrors it (a negative determinant), which makes them clockwise (as glTF).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Cull {

@@ -75,6 +75,8 @@ pub struct Surface<'a> {
     pub normal_matrix: Mat3,
     /// Material.
     pub material: SurfaceMaterial,
+    /// Whether its model matrix mirrors: its front faces are clockwise on screen.
+    pub mirrored: bool,
     /// Visibility id of its first triangle.
     pub first_id: u32,
 }
@@ -528,8 +530,9 @@ impl<'a> ShadeContext<'a> {
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
             let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));
             let mut n = (s.normal_matrix * lerp3(&mesh.normals, idx, wv)).normalize_or(Vec3::Y);
-            // Two-sided lighting: a back face is lit as seen from its side.
-            if !setup.front {
+            // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
+            // front faces are clockwise on screen.
+            if setup.front == s.mirrored {
                 n = -n;
             }
             let v = (self.eye - p).normalize_or(Vec3::Z);

@@ -61,7 +61,8 @@
 //!   (meshes are drawn in their bind pose).
 //! * Winding: triangles are kept in the file's order, counter-clockwise front faces in object
 //!   space. As glTF specifies (and as for any mirrored object), a `transform` with a negative
-//!   determinant flips which screen-space winding is front: whoever culls must apply that rule.
+//!   determinant flips which screen-space winding is front; preparation applies that rule to
+//!   culling and to which side two-sided lighting lights (`passes::prepare`, `Drawable::mirrored`).
 //! * Materials: `baseColorFactor`, `baseColorTexture`, `normalTexture` (with its `scale`),
 //!   `alphaMode` and `alphaCutoff`, `doubleSided`, `KHR_materials_unlit` and the name (see
 //!   below for textures). Metallic-roughness, occlusion and emissive textures and factors are
