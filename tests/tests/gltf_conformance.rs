@@ -4,9 +4,11 @@
 //! - Mirroring: "when a mesh primitive uses any triangle-based topology, the determinant of the
 //!   node's global transform defines the winding order of that primitive. If the determinant is
 //!   a positive value, the winding order triangle faces is counterclockwise; in the opposite
-//!   case, the winding order is clockwise" (glTF 2.0, 3.7.2.1). The same holds for a scene
+//!   case, the winding order is clockwise" (glTF 2.0, "Meshes"). The same holds for a scene
 //!   object's own `transform` with a negative scale: a mirrored object shows (and lights) the
 //!   same faces as the unmirrored one, mirrored.
+//! - Texture coordinate sets: a texture reference's `texCoord` picks `TEXCOORD_0` or `TEXCOORD_1`
+//!   ("client implementations SHOULD support at least two texture coordinate sets", "Meshes").
 
 use serde_json::{Value, json};
 use tessel_core::output::encode::{self, Encoding8};
@@ -105,4 +107,70 @@ fn a_scene_object_with_a_negative_scale_shows_and_lights_the_same_faces_mirrored
         let d = differing(&mirrored, &plain);
         assert!(d <= SIZE as usize / 2, "cull {cull}: {d} pixels differ");
     }
+}
+
+/// Appends `bytes` to the BIN buffer as a bufferView of their own; its index.
+fn push_view(doc: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let views = doc["bufferViews"].as_array_mut().unwrap();
+    views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+    let index = views.len() - 1;
+    bin.extend_from_slice(bytes);
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    index
+}
+
+/// A 4×4 PNG of 16 different colours.
+fn sixteen_colours() -> Vec<u8> {
+    let img =
+        image::RgbaImage::from_fn(4, 4, |x, y| image::Rgba([40 + 60 * x as u8, 40 + 60 * y as u8, 200, 255]));
+    let mut out = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).unwrap();
+    out
+}
+
+/// An unlit quad filling the view, textured (nearest) by [`sixteen_colours`] through
+/// `TEXCOORD_<tex_coord>`. `TEXCOORD_0` is `uv0`; `uv1`, if given, becomes `TEXCOORD_1`.
+fn two_set_quad(uv0: [[f32; 2]; 4], uv1: Option<[[f32; 2]; 4]>, tex_coord: u32) -> Vec<u8> {
+    let positions = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
+    let (mut doc, mut bin) = mesh_document(&positions, None, None, Some(&uv0), &[0, 1, 2, 0, 2, 3], true);
+    if let Some(uv1) = uv1 {
+        let bytes: Vec<u8> = uv1.as_flattened().iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = push_view(&mut doc, &mut bin, &bytes);
+        let accessors = doc["accessors"].as_array_mut().unwrap();
+        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC2"}));
+        let index = accessors.len() - 1;
+        doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(index);
+    }
+    let view = push_view(&mut doc, &mut bin, &sixteen_colours());
+    doc["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    doc["samplers"] = json!([{"magFilter": 9728, "minFilter": 9728}]);
+    doc["textures"] = json!([{"source": 0, "sampler": 0}]);
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] =
+        json!({"index": 0, "texCoord": tex_coord});
+    pack_glb(&serde_json::to_vec(&doc).unwrap(), Some(&bin))
+}
+
+#[test]
+fn a_texture_on_texcoord_1_is_read_through_the_second_set() {
+    let mapped = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let constant = [[0.1, 0.1]; 4];
+    let mut assets = Assets::new();
+    assets.insert("set0.glb", two_set_quad(mapped, None, 0));
+    assets.insert("set1.glb", two_set_quad(constant, Some(mapped), 1));
+    assets.insert("set0_of_two.glb", two_set_quad(constant, Some(mapped), 0));
+    let look = |name: &str| {
+        let mut s = scene(json!({ "gltf": name }));
+        s["camera"]["fov_y"] = json!(30);
+        render(&s, &assets)
+    };
+    let reference = look("set0.glb");
+    let colours: std::collections::BTreeSet<[u8; 4]> = reference.iter().copied().collect();
+    assert!(colours.len() >= 16, "the quad shows the 16 texels: {} colours", colours.len());
+    // The texture through TEXCOORD_1 is the same picture (before: the plain white quad).
+    assert_eq!(differing(&look("set1.glb"), &reference), 0);
+    // And a texture on set 0 still reads set 0 where there are two: one texel everywhere
+    // the quad covers.
+    let flat: std::collections::BTreeSet<[u8; 4]> = look("set0_of_two.glb").into_iter().collect();
+    assert!(flat.len() <= 3, "{flat:?}");
 }

@@ -914,10 +914,22 @@ fn texture_transform_is_ignored_unless_required() {
         DecodeErrorKind::UnsupportedFormat,
         "KHR_texture_transform",
     );
-    // A texture coordinate set other than 0 is not imported: the texture is dropped.
-    doc.as_object_mut().unwrap().remove("extensionsRequired");
+}
+
+#[test]
+fn a_texture_on_a_texture_coordinate_set_the_mesh_lacks_or_above_1_is_refused() {
+    let (mut doc, bin) = textured_document(&checker());
+    // The triangle has TEXCOORD_0 only.
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(1);
-    let model = import_model_bytes("texcoord1.glb", &glb_of(&doc, &bin)).unwrap();
-    assert_eq!(model.primitives[0].material.base_color_texture, None);
-    assert!(model.images.is_empty());
+    assert_decode_error(
+        import_bytes("texcoord1.glb", &glb_of(&doc, &bin)),
+        DecodeErrorKind::Malformed,
+        "reads TEXCOORD_1, which it does not have",
+    );
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(2);
+    assert_decode_error(
+        import_bytes("texcoord2.glb", &glb_of(&doc, &bin)),
+        DecodeErrorKind::UnsupportedFormat,
+        "/materials/0/pbrMetallicRoughness/baseColorTexture/texCoord: TEXCOORD_2 is not supported",
+    );
 }

@@ -15,6 +15,9 @@ pub struct Mesh {
     pub normals: Vec<Vec3>,
     /// Texture coordinates (TEXCOORD_0), or empty.
     pub uvs: Vec<Vec2>,
+    /// The second set (glTF's TEXCOORD_1), or empty: imported only when a texture the
+    /// renderer samples refers to it.
+    pub uvs1: Vec<Vec2>,
     /// Linear RGBA vertex colours (COLOR_0), or empty.
     pub colors: Vec<Vec4>,
     /// Tangents with handedness in w (glTF convention), or empty.
@@ -42,15 +45,27 @@ impl Mesh {
         self.normals = n.into_iter().map(|v| v.try_normalize().unwrap_or(Vec3::Y)).collect();
     }
 
+    /// The texture coordinate set `set` (0: [`Mesh::uvs`], 1: [`Mesh::uvs1`]); empty for any other.
+    pub fn uv_set(&self, set: u8) -> &[Vec2] {
+        match set {
+            0 => &self.uvs,
+            1 => &self.uvs1,
+            _ => &[],
+        }
+    }
+
     /// Checks the invariants above; `Err` names the first broken one.
     pub fn check(&self) -> Result<(), String> {
         let n = self.positions.len();
         if self.normals.len() != n {
             return Err(format!("{} normals for {n} positions", self.normals.len()));
         }
-        for (what, len) in
-            [("uvs", self.uvs.len()), ("colors", self.colors.len()), ("tangents", self.tangents.len())]
-        {
+        for (what, len) in [
+            ("uvs", self.uvs.len()),
+            ("uvs1", self.uvs1.len()),
+            ("colors", self.colors.len()),
+            ("tangents", self.tangents.len()),
+        ] {
             if len != 0 && len != n {
                 return Err(format!("{len} {what} for {n} positions"));
             }

@@ -60,6 +60,8 @@ pub struct TextureBinding {
     pub map: u32,
     /// Filter, wrap and anisotropy.
     pub sampler: Sampler,
+    /// The mesh's texture coordinate set it reads ([`Mesh::uv_set`]).
+    pub uv_set: u8,
 }
 
 /// One drawn mesh, as shading sees it.
@@ -269,10 +271,10 @@ impl<'a> ShadeContext<'a> {
         let any_textured =
             self.mode == Mode::Perspective && self.surfaces.iter().any(|s| s.material.texture.is_some());
         planes.extend(setups.iter().filter(|_| any_textured).map(|(sk, idx, setup)| {
-            let mesh = self.surfaces[*sk as usize].mesh;
-            let textured = self.surfaces[*sk as usize].material.texture.is_some();
-            (textured && self.mode == Mode::Perspective && !mesh.uvs.is_empty()).then(|| {
-                let uv = |i: u32| mesh.uvs.get(i as usize).copied().unwrap_or_default();
+            let s = &self.surfaces[*sk as usize];
+            let uvs = s.material.texture.map_or(&[][..], |t| s.mesh.uv_set(t.uv_set));
+            (self.mode == Mode::Perspective && !uvs.is_empty()).then(|| {
+                let uv = |i: u32| uvs.get(i as usize).copied().unwrap_or_default();
                 Plane2::new(setup, [uv(idx[0]), uv(idx[1]), uv(idx[2])])
             })
         }));
@@ -493,10 +495,11 @@ impl<'a> ShadeContext<'a> {
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
         let g = setup.weights_with_derivatives(self.mode, x, y, step);
-        if !mesh.uvs.is_empty() {
-            let uv: Vec2 = lerp3(&mesh.uvs, idx, g.w);
-            let duv_dx = lerp3(&mesh.uvs, idx, g.dx) * step[0] as f32;
-            let duv_dy = lerp3(&mesh.uvs, idx, g.dy) * step[1] as f32;
+        let uvs = mesh.uv_set(t.uv_set);
+        if !uvs.is_empty() {
+            let uv: Vec2 = lerp3(uvs, idx, g.w);
+            let duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
+            let duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
             if let Some(map) = self.maps.get(t.map as usize) {
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }

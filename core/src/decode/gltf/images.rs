@@ -262,7 +262,7 @@ mod tests {
     #[test]
     fn images_nothing_imported_uses_are_never_read() {
         // Image 1 is garbage and image 2 is not uploaded: neither is used by a drawn material
-        // (material 1 is nobody's, and texCoord 1 is not imported).
+        // (material 1 is nobody's, and texture 2 is no material's).
         let mut doc = model(
             json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]),
             json!([{"source": 0}, {"source": 1}, {"source": 2}]),
@@ -276,17 +276,18 @@ mod tests {
             .as_array_mut()
             .unwrap()
             .push(json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}}));
-        doc["materials"][0]["normalTexture"] = json!({"index": 2, "texCoord": 1});
         let model = run(&doc).unwrap();
         assert_eq!(model.images.len(), 1);
-        assert_eq!(model.primitives[0].material.normal_texture, None, "texCoord 1 is ignored");
-        // The same reference with texCoord 0 reads the missing upload.
-        doc["materials"][0]["normalTexture"]["texCoord"] = json!(0);
-        match run(&doc) {
-            Err(Error::MissingAsset { name, pointer }) => {
-                assert_eq!((name.as_str(), pointer.as_str()), ("missing.png", "/images/2/uri"))
+        assert_eq!(model.primitives[0].material.normal_texture, None);
+        // A reference to texture 2 (with either texture coordinate set) reads the missing upload.
+        for tex_coord in [0, 1] {
+            doc["materials"][0]["normalTexture"] = json!({"index": 2, "texCoord": tex_coord});
+            match run(&doc) {
+                Err(Error::MissingAsset { name, pointer }) => {
+                    assert_eq!((name.as_str(), pointer.as_str()), ("missing.png", "/images/2/uri"))
+                }
+                other => panic!("texCoord {tex_coord}: {other:?}"),
             }
-            other => panic!("{other:?}"),
         }
     }
 

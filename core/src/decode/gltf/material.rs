@@ -39,8 +39,7 @@ pub struct GltfTextureRef {
     pub wrap_s: Wrap,
     /// Wrapping of `v` (`wrapT`).
     pub wrap_t: Wrap,
-    /// The `TEXCOORD_n` set it is sampled with: always 0, since references to other sets are
-    /// not imported.
+    /// The `TEXCOORD_n` set it is sampled with: 0 or 1.
     pub tex_coord: u32,
     /// The reference's scale: `normalTexture.scale` (default 1) for a normal map, 1 otherwise.
     pub scale: f32,
@@ -252,8 +251,9 @@ impl Importer<'_> {
         })
     }
 
-    /// The reference at `pointer` (a texture info object) to texture `texture`, or `None` if
-    /// it uses a texture coordinate set other than 0. Its image is noted in `uses`.
+    /// The reference at `pointer` (a texture info object) to texture `texture`, read with
+    /// `TEXCOORD_<tex_coord>`; sets 0 and 1 are supported, any other is refused (glTF asks
+    /// clients to support two). Its image is noted in `uses`.
     fn texture_ref(
         &self,
         pointer: &str,
@@ -263,8 +263,13 @@ impl Importer<'_> {
         usage: Usage,
         uses: &mut ImageUses,
     ) -> Result<Option<GltfTextureRef>> {
-        if tex_coord != 0 {
-            return Ok(None);
+        if tex_coord > 1 {
+            return Err(super::unsupported(
+                self.name,
+                format!(
+                    "{pointer}/texCoord: TEXCOORD_{tex_coord} is not supported (TEXCOORD_0 and TEXCOORD_1 are)"
+                ),
+            ));
         }
         let t = self.root.textures.get(texture).ok_or_else(|| {
             self.malformed(format!(

@@ -47,7 +47,8 @@
 //!
 //! * Attributes: `POSITION` (float VEC3, required), `NORMAL` (float VEC3; smooth area-weighted
 //!   normals are generated when absent), `TEXCOORD_0` (float, or normalised unsigned byte/short
-//!   VEC2), `TANGENT` (float VEC4), `COLOR_0` (VEC3 or VEC4; float, or normalised unsigned
+//!   VEC2), `TEXCOORD_1` (the same, read only when the base colour texture refers to it),
+//!   `TANGENT` (float VEC4), `COLOR_0` (VEC3 or VEC4; float, or normalised unsigned
 //!   byte/short). Other attributes (more UV sets, joints, weights) are ignored.
 //! * Modes: triangles; triangle strips and fans, converted to lists (strip triangle i is
 //!   (i, i+1, i+2) for even i and (i+1, i, i+2) for odd i; fan triangle i is (0, i+1, i+2): the
@@ -86,11 +87,11 @@
 //! colour ([`Usage::Color`](crate::texture::Usage::Color): RGB sRGB-decoded to linear, alpha
 //! linear), and its `normalTexture` becomes [`GltfMaterial::normal_texture`], decoded as data
 //! ([`Usage::Data`](crate::texture::Usage::Data): `v / 255`, still in 0..1, not yet mapped to
-//! −1..1), with the normal `scale` in [`GltfTextureRef::scale`] (1 for base colour). Only
-//! `TEXCOORD_0` is imported, so a texture reference with a `texCoord` other than 0 is ignored:
-//! the material is imported without that texture, and its image is not decoded (unless another
-//! reference uses it). A texture without a sampler gets glTF's default (repeat, auto
-//! filtering). One filter applies to both minification and magnification:
+//! −1..1), with the normal `scale` in [`GltfTextureRef::scale`] (1 for base colour). A
+//! reference's `texCoord` (0 or 1) is kept in [`GltfTextureRef::tex_coord`], and the primitive's
+//! `TEXCOORD_1` is imported into [`Mesh::uvs1`] when the base colour texture reads it (a
+//! primitive without it is then malformed); a `texCoord` of 2 or more is refused. A texture
+//! without a sampler gets glTF's default (repeat, auto filtering). One filter applies to both minification and magnification:
 //!
 //! | glTF `minFilter` (and `magFilter`)                         | [`Filter`](crate::scene::Filter) |
 //! |------------------------------------------------------------|-----------|
@@ -968,11 +969,39 @@ impl<'a> Importer<'a> {
                 }
                 other => other,
             })?;
-            if let Some(decoded) = decoded {
-                out.push((decoded, self.material(prim, uses)?));
+            if let Some(mut decoded) = decoded {
+                let material = self.material(prim, uses)?;
+                // The second texture coordinate set, only when a texture that is drawn reads it.
+                if material.base_color_texture.is_some_and(|t| t.tex_coord == 1) {
+                    decoded.uvs1 = self.second_uv_set(mesh, p, prim, decoded.positions.len())?;
+                }
+                out.push((decoded, material));
             }
         }
         Ok(out)
+    }
+
+    /// `TEXCOORD_1` of primitive `p` of `mesh`, which a texture of its material reads.
+    fn second_uv_set(
+        &self,
+        mesh: usize,
+        p: usize,
+        prim: &json::mesh::Primitive,
+        vertices: usize,
+    ) -> Result<Vec<Vec2>> {
+        let Some(i) = prim.attributes.get(&Checked::Valid(Semantic::TexCoords(1))).map(|a| a.value()) else {
+            return Err(self.malformed(format!(
+                "mesh {mesh} primitive {p}: its material's baseColorTexture reads TEXCOORD_1, which it does not have"
+            )));
+        };
+        let float_or_unorm =
+            &[(ComponentType::F32, false), (ComponentType::U8, true), (ComponentType::U16, true)][..];
+        let acc = self.accessor(i, "TEXCOORD_1")?;
+        Ok(self
+            .floats::<2>(&acc, "TEXCOORD_1", vertices, float_or_unorm)?
+            .into_iter()
+            .map(Vec2::from_array)
+            .collect())
     }
 
     /// Decodes one triangle primitive; `None` if it has no triangles.
