@@ -33,6 +33,10 @@ pub enum DecodeErrorKind {
     Malformed,
     /// The decoded data would exceed a limit (dimensions, bytes, counts).
     TooLarge,
+    /// The bytes are well-formed but ask for a feature the renderer does not have (a required
+    /// glTF extension it lacks, a third texture coordinate set): refused rather than drawn
+    /// wrong.
+    UnsupportedFeature,
 }
 
 /// The core's error type.

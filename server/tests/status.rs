@@ -260,6 +260,21 @@ async fn status_415_for_an_upload_in_no_supported_format() {
 }
 
 #[tokio::test]
+async fn status_422_for_a_model_that_requires_a_gltf_extension_tessel_lacks() {
+    let scene = r#"{ "objects": [ { "gltf": "model.gltf" } ] }"#;
+    let model = br#"{ "asset": { "version": "2.0" },
+        "extensionsUsed": ["KHR_draco_mesh_compression"], "extensionsRequired": ["KHR_draco_mesh_compression"] }"#;
+    for route in ["/v1/render", "/v1/validate"] {
+        let req = post_multipart(route, &[("scene", scene.as_bytes()), ("model.gltf", model)]);
+        let (s, h, b) = send(state(), req).await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{route}: {}", String::from_utf8_lossy(&b));
+        let p = problem(s, &h, &b);
+        assert_eq!(p["title"], "Unsupported feature", "{p}");
+        assert!(p["detail"].as_str().unwrap().contains("KHR_draco_mesh_compression"), "{p}");
+    }
+}
+
+#[tokio::test]
 async fn status_422_for_an_invalid_scene_or_one_over_a_limit() {
     let cases: Vec<(&str, String, &str)> = vec![
         ("an unknown field", r#"{ "objects": [], "frobnicate": 1 }"#.into(), "/frobnicate"),

@@ -911,7 +911,7 @@ fn texture_transform_is_ignored_unless_required() {
     doc["extensionsRequired"] = json!(["KHR_texture_transform"]);
     assert_decode_error(
         import_bytes("transform.glb", &glb_of(&doc, &bin)),
-        DecodeErrorKind::UnsupportedFormat,
+        DecodeErrorKind::UnsupportedFeature,
         "KHR_texture_transform",
     );
 }
@@ -929,7 +929,7 @@ fn a_texture_on_a_texture_coordinate_set_the_mesh_lacks_or_above_1_is_refused() 
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(2);
     assert_decode_error(
         import_bytes("texcoord2.glb", &glb_of(&doc, &bin)),
-        DecodeErrorKind::UnsupportedFormat,
+        DecodeErrorKind::UnsupportedFeature,
         "/materials/0/pbrMetallicRoughness/baseColorTexture/texCoord: TEXCOORD_2 is not supported",
     );
 }

@@ -199,6 +199,19 @@ pub fn problems(scene: &Scene, assets: &Assets, limits: &Limits) -> Vec<Error> {
     all
 }
 
+/// The problems of the glTF models `scene` uses that show without reading their buffers or
+/// images ([`gltf::check_model`]: framing, JSON, required extensions, hierarchy, declared counts),
+/// each model once. For a validation that must not decode; [`prepare`] finds these and more.
+pub fn model_problems(scene: &Scene, assets: &Assets, limits: &Limits) -> Vec<Error> {
+    let mut seen = std::collections::BTreeSet::new();
+    scene
+        .used_model_names()
+        .into_iter()
+        .filter(|(name, _)| seen.insert(name.clone()))
+        .filter_map(|(name, _)| gltf::check_model(&name, assets.get(&name)?, limits).err())
+        .collect()
+}
+
 /// Prepares `scene` for rendering (the untimed setup).
 pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepared> {
     prepare_with(scene, assets, limits, &Cancel::new())

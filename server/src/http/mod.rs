@@ -272,9 +272,11 @@ async fn validate(State(state): State<AppState>, req: Request) -> Result<Respons
     let mut body = upload::read_body(req, &state).await?;
     let s = scene::parse_with(&body.scene, &state.limits)?;
     upload::with_defaults(&state, &mut body.assets);
-    if let Some(e) =
-        tessel_core::passes::prepare::problems(&s, &body.assets, &state.limits).into_iter().next()
-    {
+    let problems = tessel_core::passes::prepare::problems(&s, &body.assets, &state.limits).into_iter();
+    // The models' own problems that show without decoding them (a required extension it lacks).
+    let mut problems =
+        problems.chain(tessel_core::passes::prepare::model_problems(&s, &body.assets, &state.limits));
+    if let Some(e) = problems.next() {
         return Err(e.into());
     }
     Ok(json_response(br#"{"ok":true}"#.to_vec()))

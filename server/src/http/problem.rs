@@ -139,6 +139,9 @@ impl From<Error> for Problem {
             Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, .. } => {
                 (StatusCode::UNSUPPORTED_MEDIA_TYPE, "Unsupported format")
             }
+            Error::Decode { kind: DecodeErrorKind::UnsupportedFeature, .. } => {
+                (StatusCode::UNPROCESSABLE_ENTITY, "Unsupported feature")
+            }
             Error::Decode { kind: DecodeErrorKind::Malformed, .. } => {
                 (StatusCode::UNPROCESSABLE_ENTITY, "Malformed upload")
             }

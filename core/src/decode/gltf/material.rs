@@ -264,7 +264,7 @@ impl Importer<'_> {
         uses: &mut ImageUses,
     ) -> Result<Option<GltfTextureRef>> {
         if tex_coord > 1 {
-            return Err(super::unsupported(
+            return Err(super::unsupported_feature(
                 self.name,
                 format!(
                     "{pointer}/texCoord: TEXCOORD_{tex_coord} is not supported (TEXCOORD_0 and TEXCOORD_1 are)"

@@ -179,8 +179,10 @@ pub struct GltfModel {
 /// # Errors
 ///
 /// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFormat`]: the bytes are neither GLB
-///   nor JSON, a GLB version other than 2, a sparse accessor, an unsupported required
-///   extension, or an image that is not PNG or JPEG (the error's name names the image).
+///   nor JSON, a GLB version other than 2, a sparse accessor, or an image that is not PNG or
+///   JPEG (the error's name names the image).
+/// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFeature`]: a required extension the
+///   renderer lacks (named), or a texture reference to `TEXCOORD_2` or above.
 /// * [`Error::Decode`] with [`DecodeErrorKind::Malformed`]: anything inconsistent (truncated
 ///   GLB, invalid JSON or glTF, a forbidden or badly encoded URI, a range past its buffer, an
 ///   attribute of the wrong type, an index out of range, a bad hierarchy, a corrupt image),
@@ -197,38 +199,7 @@ pub fn import_model(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) 
     let root = parse_json(name, json_bytes)?;
     let importer = Importer { name, root: &root, buffers: Vec::new() };
     let instances = importer.instances()?;
-
-    // Counts from the declared accessor counts, before anything is read or allocated.
-    let mut mesh_counts = vec![None; root.meshes.len()];
-    let (mut triangles, mut vertices) = (0u64, 0u64);
-    for &(mesh, _) in &instances {
-        let slot = mesh_counts
-            .get_mut(mesh)
-            .ok_or_else(|| importer.malformed(format!("mesh {mesh} does not exist")))?;
-        let (t, v) = match *slot {
-            Some(counts) => counts,
-            None => *slot.insert(importer.mesh_counts(mesh)?),
-        };
-        triangles = triangles.saturating_add(t);
-        vertices = vertices.saturating_add(v);
-    }
-    if triangles > limits.max_triangles {
-        return Err(Error::Limit {
-            pointer: String::new(),
-            what: "triangles in glTF",
-            actual: triangles,
-            limit: limits.max_triangles,
-        });
-    }
-    let max_vertices = limits.max_triangles.saturating_mul(3);
-    if vertices > max_vertices {
-        return Err(Error::Limit {
-            pointer: String::new(),
-            what: "vertices in glTF",
-            actual: vertices,
-            limit: max_vertices,
-        });
-    }
+    importer.check_declared_counts(&instances, limits)?;
 
     let buffers = resolve_buffers(name, &root, bin, assets)?;
     let importer = Importer { buffers, ..importer };
@@ -251,6 +222,60 @@ pub fn import_model(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) 
     Ok(GltfModel { primitives, images })
 }
 
+/// The checks of [`import_model`] that need neither buffers nor images: the framing, the JSON
+/// and its validation, the required extensions, the node hierarchy and the declared counts
+/// against `limits`. Cheap (nothing but the JSON is read), so a validation can run it on every
+/// model a scene uses.
+///
+/// # Errors
+///
+/// Those of [`import_model`] that these checks find.
+pub fn check_model(name: &str, bytes: &[u8], limits: &Limits) -> Result<()> {
+    let (json_bytes, _) = split(name, bytes)?;
+    let root = parse_json(name, json_bytes)?;
+    let importer = Importer { name, root: &root, buffers: Vec::new() };
+    let instances = importer.instances()?;
+    importer.check_declared_counts(&instances, limits)
+}
+
+impl Importer<'_> {
+    /// Refuses a model whose declared accessor counts, summed over every instance, are over the
+    /// triangle or vertex limits, before anything is read or allocated.
+    fn check_declared_counts(&self, instances: &[(usize, Mat4)], limits: &Limits) -> Result<()> {
+        let mut mesh_counts = vec![None; self.root.meshes.len()];
+        let (mut triangles, mut vertices) = (0u64, 0u64);
+        for &(mesh, _) in instances {
+            let slot = mesh_counts
+                .get_mut(mesh)
+                .ok_or_else(|| self.malformed(format!("mesh {mesh} does not exist")))?;
+            let (t, v) = match *slot {
+                Some(counts) => counts,
+                None => *slot.insert(self.mesh_counts(mesh)?),
+            };
+            triangles = triangles.saturating_add(t);
+            vertices = vertices.saturating_add(v);
+        }
+        if triangles > limits.max_triangles {
+            return Err(Error::Limit {
+                pointer: String::new(),
+                what: "triangles in glTF",
+                actual: triangles,
+                limit: limits.max_triangles,
+            });
+        }
+        let max_vertices = limits.max_triangles.saturating_mul(3);
+        if vertices > max_vertices {
+            return Err(Error::Limit {
+                pointer: String::new(),
+                what: "vertices in glTF",
+                actual: vertices,
+                limit: max_vertices,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Imports the primitives of a glTF 2.0 model: [`import_model`] without the images.
 ///
 /// The images are still resolved, checked and decoded (a broken image is an error here too);
@@ -271,6 +296,11 @@ fn malformed(name: &str, message: impl Into<String>) -> Error {
 
 fn unsupported(name: &str, message: impl Into<String>) -> Error {
     Error::decode(name, DecodeErrorKind::UnsupportedFormat, message)
+}
+
+/// A well-formed model that asks for what the renderer lacks (422).
+pub(super) fn unsupported_feature(name: &str, message: impl Into<String>) -> Error {
+    Error::decode(name, DecodeErrorKind::UnsupportedFeature, message)
 }
 
 fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
@@ -359,7 +389,7 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
         json::Root::from_slice(text).map_err(|e| malformed(name, format!("invalid glTF JSON: {e}")))?;
     for ext in &root.extensions_required {
         if !SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext.as_str()) {
-            return Err(unsupported(
+            return Err(unsupported_feature(
                 name,
                 format!("the model requires the glTF extension {ext}, which is not supported"),
             ));
@@ -1549,7 +1579,7 @@ mod tests {
         doc["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
         assert!(matches!(
             run(&doc),
-            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, ref message, .. })
+            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFeature, ref message, .. })
                 if message.contains("KHR_draco_mesh_compression")
         ));
     }
