@@ -35,8 +35,8 @@
 //! 4. resolves buffers and images only from the GLB `BIN` chunk, base64 `data:` URIs, or uploads
 //!    named by a relative, percent-decoded path without `..` (never a scheme, an absolute path
 //!    or a backslash);
-//! 5. reads accessors and image buffer views itself, after checking view and accessor ranges
-//!    with checked arithmetic;
+//! 5. reads accessors (sparse ones included) and image buffer views itself, after checking
+//!    view and accessor ranges with checked arithmetic;
 //! 6. reads every used image's header and enforces the per-image map limits and the model's
 //!    image budget ([`IMAGE_BUDGET_FACTOR`]) *before* decoding any image.
 //!
@@ -50,6 +50,17 @@
 //!   VEC2), `TEXCOORD_1` (the same, read only when the base colour texture refers to it),
 //!   `TANGENT` (float VEC4), `COLOR_0` (VEC3 or VEC4; float, or normalised unsigned
 //!   byte/short). Other attributes (more UV sets, joints, weights) are ignored.
+//! * Accessors: dense (a bufferView window, strided or tightly packed) and sparse (glTF 2.0
+//!   §3.6.2.3), for attributes and indices alike. A sparse accessor's elements are its base
+//!   (its bufferView window, or all zeros without one) with `sparse.count` elements replaced:
+//!   `sparse.indices` (tightly packed UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT, strictly
+//!   increasing, each below the accessor's `count`) says which, `sparse.values` (tightly
+//!   packed, of the accessor's own type) gives them. It is range-checked like any accessor:
+//!   `sparse.count` must be 1 to `count`, the indices and values windows must fit their
+//!   bufferViews, which must have no `byteStride`; anything else is malformed, naming the
+//!   accessor. Substitutions are applied as elements are read, so nothing is copied. Zeros
+//!   are not bounded by the file's bytes, so a POSITION accessor without a bufferView counts
+//!   toward the vertex limit even in a triangle primitive that draws no triangles.
 //! * Modes: triangles; triangle strips and fans, converted to lists (strip triangle i is
 //!   (i, i+1, i+2) for even i and (i+1, i, i+2) for odd i; fan triangle i is (0, i+1, i+2): the
 //!   same windings as glTF, with the last vertex the one GL would flat-shade with). Degenerate
@@ -75,11 +86,11 @@
 //!   upload, resolved exactly like buffer URIs (a missing upload is [`Error::MissingAsset`] at
 //!   `/images/{i}/uri`). The format is sniffed from the bytes (PNG or JPEG, as glTF allows);
 //!   `mimeType` is not needed and not trusted. Images no imported material uses are never read.
-//! * Not supported (a clear error): sparse accessors and any `extensionsRequired` other than
-//!   `KHR_materials_unlit` (Draco, meshopt, quantisation, `KHR_texture_transform`,
-//!   `KHR_texture_basisu`, ...). Extensions that are only *used* are ignored: a
-//!   `KHR_texture_transform` on a texture reference is dropped (the texture is sampled
-//!   untransformed), and so is any other material or texture extension.
+//! * Not supported (a clear error): any `extensionsRequired` other than `KHR_materials_unlit`
+//!   (Draco, meshopt, quantisation, `KHR_texture_transform`, `KHR_texture_basisu`, ...).
+//!   Extensions that are only *used* are ignored: a `KHR_texture_transform` on a texture
+//!   reference is dropped (the texture is sampled untransformed), and so is any other material
+//!   or texture extension.
 //!
 //! # Textures and samplers
 //!
@@ -179,14 +190,15 @@ pub struct GltfModel {
 /// # Errors
 ///
 /// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFormat`]: the bytes are neither GLB
-///   nor JSON, a GLB version other than 2, a sparse accessor, or an image that is not PNG or
-///   JPEG (the error's name names the image).
+///   nor JSON, a GLB version other than 2, or an image that is not PNG or JPEG (the error's
+///   name names the image).
 /// * [`Error::Decode`] with [`DecodeErrorKind::UnsupportedFeature`]: a required extension the
 ///   renderer lacks (named), or a texture reference to `TEXCOORD_2` or above.
 /// * [`Error::Decode`] with [`DecodeErrorKind::Malformed`]: anything inconsistent (truncated
 ///   GLB, invalid JSON or glTF, a forbidden or badly encoded URI, a range past its buffer, an
-///   attribute of the wrong type, an index out of range, a bad hierarchy, a corrupt image),
-///   naming what is wrong; an index out of range names its JSON pointer.
+///   attribute of the wrong type, an index out of range, a bad sparse accessor, a bad
+///   hierarchy, a corrupt image), naming what is wrong; an index out of range names its JSON
+///   pointer.
 /// * [`Error::Decode`] with [`DecodeErrorKind::TooLarge`]: one image is over the map limits
 ///   (`limits.max_map_side`, `limits.max_map_bytes`); the error's name names the image.
 /// * [`Error::MissingAsset`]: a buffer or image URI names an upload that was not supplied; the
@@ -623,12 +635,75 @@ fn relative_asset_name(uri: &str) -> std::result::Result<String, &'static str> {
 
 // ---------------------------------------------------------------------------------- accessors
 
-/// A checked window on one accessor's bytes: element `e` starts at `e * stride` in `data`,
-/// and every element's bytes (component size × component count) lie inside `data`.
-struct AccessorData<'a> {
-    index: usize,
+/// A checked window on bytes of one element type: element `e` starts at `e * stride` in
+/// `data`, and each of the window's elements lies inside `data`.
+#[derive(Debug, Clone, Copy)]
+struct Window<'a> {
     data: &'a [u8],
     stride: usize,
+}
+
+impl Window<'_> {
+    /// Bytes `[at, at + N)` of element `e`'s component `c`.
+    fn bytes<const N: usize>(&self, e: usize, c: usize) -> Option<[u8; N]> {
+        let at = e.checked_mul(self.stride)?.checked_add(c.checked_mul(N)?)?;
+        self.data.get(at..at.checked_add(N)?)?.try_into().ok()
+    }
+
+    /// Element `e` (component 0) as an unsigned integer of type `component`.
+    fn uint(&self, component: ComponentType, e: usize) -> Option<u32> {
+        Some(match component {
+            ComponentType::U8 => u32::from(self.bytes::<1>(e, 0)?[0]),
+            ComponentType::U16 => u32::from(u16::from_le_bytes(self.bytes::<2>(e, 0)?)),
+            ComponentType::U32 => u32::from_le_bytes(self.bytes::<4>(e, 0)?),
+            _ => return None,
+        })
+    }
+}
+
+/// How far apart a [`Window`]'s elements are.
+#[derive(Debug, Clone, Copy)]
+enum Stride {
+    /// The bufferView's `byteStride` (at least the element size), tightly packed without one.
+    View,
+    /// Tightly packed; the bufferView must not have a `byteStride` (sparse indices and values).
+    Packed,
+}
+
+/// A sparse accessor's checked substitutions: `count` strictly increasing element indices,
+/// each below the accessor's count, and as many tightly packed replacement elements.
+struct SparseData<'a> {
+    count: usize,
+    indices: Window<'a>,
+    index_component: ComponentType,
+    values: Window<'a>,
+}
+
+impl SparseData<'_> {
+    /// Which replacement, if any, element `e` takes (a binary search of the indices).
+    fn find(&self, e: usize) -> Option<usize> {
+        let (mut lo, mut hi) = (0, self.count);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            let i = self.indices.uint(self.index_component, mid)? as usize;
+            match i.cmp(&e) {
+                std::cmp::Ordering::Less => lo = mid + 1,
+                std::cmp::Ordering::Greater => hi = mid,
+                std::cmp::Ordering::Equal => return Some(mid),
+            }
+        }
+        None
+    }
+}
+
+/// A checked view of one accessor's `count` elements: its base (a window on its bufferView,
+/// or zeros when it has none) with a sparse accessor's substitutions applied on reading.
+/// Nothing is copied or allocated: every element is read in place.
+struct AccessorData<'a> {
+    index: usize,
+    /// The dense elements; `None` (a sparse accessor without a bufferView) reads as zeros.
+    base: Option<Window<'a>>,
+    sparse: Option<SparseData<'a>>,
     count: usize,
     component: ComponentType,
     ty: Type,
@@ -638,8 +713,21 @@ struct AccessorData<'a> {
 impl AccessorData<'_> {
     /// Bytes `[at, at + N)` of element `e`'s component `c` (never out of range once built).
     fn bytes<const N: usize>(&self, e: usize, c: usize) -> Option<[u8; N]> {
-        let at = e.checked_mul(self.stride)?.checked_add(c.checked_mul(N)?)?;
-        self.data.get(at..at.checked_add(N)?)?.try_into().ok()
+        if e >= self.count {
+            return None;
+        }
+        if let Some(sparse) = &self.sparse
+            && let Some(k) = sparse.find(e)
+        {
+            return sparse.values.bytes(k, c);
+        }
+        match &self.base {
+            Some(base) => base.bytes(e, c),
+            None => {
+                let end = c.checked_add(1)?.checked_mul(N)?;
+                (end <= self.component.size() * self.ty.multiplicity()).then_some([0; N])
+            }
+        }
     }
 
     /// Component `c` of element `e` as a float, normalising integer types if flagged.
@@ -814,17 +902,21 @@ impl<'a> Importer<'a> {
     fn mesh_counts(&self, mesh: usize) -> Result<(u64, u64)> {
         let (mut triangles, mut vertices) = (0u64, 0u64);
         for (p, prim) in self.mesh_json(mesh)?.primitives.iter().enumerate() {
-            let vertex_count = self.accessor_json(self.position_index(mesh, p, prim)?, "POSITION")?.count.0;
+            let position = self.accessor_json(self.position_index(mesh, p, prim)?, "POSITION")?;
+            let vertex_count = position.count.0;
             let element_count = match &prim.indices {
                 Some(i) => self.accessor_json(i.value(), "indices")?.count.0,
                 None => vertex_count,
             };
-            let t = match self.mode(mesh, p, prim)? {
-                Mode::Triangles => element_count / 3,
-                Mode::TriangleStrip | Mode::TriangleFan => element_count.saturating_sub(2),
-                Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => 0,
+            let (t, decoded) = match self.mode(mesh, p, prim)? {
+                Mode::Triangles => (element_count / 3, true),
+                Mode::TriangleStrip | Mode::TriangleFan => (element_count.saturating_sub(2), true),
+                Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => (0, false),
             };
-            if t > 0 {
+            // A triangle primitive's POSITION is decoded even if it draws no triangles. Without
+            // a bufferView (a sparse accessor over zeros) no bytes of the file bound its count,
+            // only this limit does: count its vertices too.
+            if t > 0 || (decoded && position.buffer_view.is_none()) {
                 triangles = triangles.saturating_add(t);
                 vertices = vertices.saturating_add(vertex_count);
             }
@@ -865,36 +957,37 @@ impl<'a> Importer<'a> {
         Ok((view, data))
     }
 
-    /// Checks accessor `index`'s ranges and gives a window on its bytes.
-    fn accessor(&self, index: usize, role: &str) -> Result<AccessorData<'_>> {
-        let acc = self.accessor_json(index, role)?;
-        let what = format!("{role} accessor {index}");
-        if acc.sparse.is_some() {
-            return Err(unsupported(
-                self.name,
-                format!("{what} is sparse; sparse accessors are not supported"),
-            ));
-        }
-        let (Checked::Valid(component), Checked::Valid(ty)) = (&acc.component_type, &acc.type_) else {
-            return Err(self.malformed(format!("{what} has an invalid componentType or type")));
+    /// A checked window on `count` elements of `element` bytes from byte `offset` of bufferView
+    /// `view_index`, with `count` as a `usize`; `what` (e.g. "POSITION accessor 3 sparse
+    /// values") names who asks, in errors. `stride` says how far apart the elements are.
+    fn window(
+        &self,
+        what: &str,
+        view_index: usize,
+        offset: u64,
+        count: u64,
+        element: usize,
+        stride: Stride,
+    ) -> Result<(Window<'_>, usize)> {
+        let (view, view_data) = self.view(view_index, what)?;
+        let stride = match (stride, view.byte_stride) {
+            (Stride::View, Some(json::buffer::Stride(stride))) => {
+                if stride < element {
+                    return Err(self.malformed(format!(
+                        "{what}: bufferView {view_index}'s byteStride {stride} is less than the \
+                         {element}-byte element"
+                    )));
+                }
+                stride
+            }
+            (Stride::Packed, Some(json::buffer::Stride(stride))) => {
+                return Err(self.malformed(format!(
+                    "{what}: bufferView {view_index} has byteStride {stride}, but sparse indices \
+                     and values must be tightly packed (no byteStride)"
+                )));
+            }
+            (_, None) => element,
         };
-        let component = component.0;
-        let ty = *ty;
-        let Some(view_index) = acc.buffer_view.map(|v| v.value()) else {
-            return Err(self.malformed(format!("{what} has no bufferView")));
-        };
-        let (view, view_data) = self.view(view_index, &what)?;
-
-        let element = component.size() * ty.multiplicity();
-        let stride = view.byte_stride.map_or(element, |s| s.0);
-        if stride < element {
-            return Err(self.malformed(format!(
-                "{what}: bufferView {view_index}'s byteStride {stride} is less than the \
-                 {element}-byte element"
-            )));
-        }
-        let count = acc.count.0;
-        let offset = acc.byte_offset.map_or(0, |o| o.0);
         let needed = match count {
             0 => Some(offset),
             n => (n - 1)
@@ -912,7 +1005,110 @@ impl<'a> Importer<'a> {
                 view_data.len()
             )));
         };
-        Ok(AccessorData { index, data, stride, count, component, ty, normalized: acc.normalized })
+        Ok((Window { data, stride }, count))
+    }
+
+    /// Checks accessor `index`'s ranges (and a sparse accessor's substitutions) and gives a
+    /// view of its elements.
+    fn accessor(&self, index: usize, role: &str) -> Result<AccessorData<'_>> {
+        let acc = self.accessor_json(index, role)?;
+        let what = format!("{role} accessor {index}");
+        let (Checked::Valid(component), Checked::Valid(ty)) = (&acc.component_type, &acc.type_) else {
+            return Err(self.malformed(format!("{what} has an invalid componentType or type")));
+        };
+        let component = component.0;
+        let ty = *ty;
+        let element = component.size() * ty.multiplicity();
+        let offset = acc.byte_offset.map_or(0, |o| o.0);
+        let (base, count) = match (acc.buffer_view, &acc.sparse) {
+            (Some(view), _) => {
+                let (window, count) =
+                    self.window(&what, view.value(), offset, acc.count.0, element, Stride::View)?;
+                (Some(window), count)
+            }
+            // A sparse accessor without a bufferView: its base is all zeros.
+            (None, Some(_)) => {
+                if offset != 0 {
+                    return Err(self.malformed(format!("{what} has byteOffset {offset} but no bufferView")));
+                }
+                let count = usize::try_from(acc.count.0).map_err(|_| {
+                    self.malformed(format!("{what} has {} elements, too many to address", acc.count.0))
+                })?;
+                (None, count)
+            }
+            (None, None) => return Err(self.malformed(format!("{what} has no bufferView"))),
+        };
+        let sparse = match &acc.sparse {
+            Some(sparse) => Some(self.sparse(&what, sparse, count, element)?),
+            None => None,
+        };
+        Ok(AccessorData { index, base, sparse, count, component, ty, normalized: acc.normalized })
+    }
+
+    /// Checks the substitutions of sparse accessor `what`, which has `count` elements of
+    /// `element` bytes: every range, and that the indices strictly increase below `count`.
+    /// Nothing is allocated: `sparse.count` is bounded by the indices' bytes before any loop.
+    fn sparse(
+        &self,
+        what: &str,
+        sparse: &json::accessor::sparse::Sparse,
+        count: usize,
+        element: usize,
+    ) -> Result<SparseData<'_>> {
+        let n = sparse.count.0;
+        if n == 0 || n > count as u64 {
+            return Err(self
+                .malformed(format!("{what}: its sparse count {n} is not between 1 and its count {count}")));
+        }
+        let index_component = match sparse.indices.component_type {
+            Checked::Valid(json::accessor::IndexComponentType(
+                c @ (ComponentType::U8 | ComponentType::U16 | ComponentType::U32),
+            )) => c,
+            _ => {
+                return Err(self.malformed(format!(
+                    "{what}: its sparse indices have an invalid componentType; expected \
+                     UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT"
+                )));
+            }
+        };
+        let (indices, n) = self.window(
+            &format!("{what} sparse indices"),
+            sparse.indices.buffer_view.value(),
+            sparse.indices.byte_offset.0,
+            n,
+            index_component.size(),
+            Stride::Packed,
+        )?;
+        let (values, _) = self.window(
+            &format!("{what} sparse values"),
+            sparse.values.buffer_view.value(),
+            sparse.values.byte_offset.0,
+            n as u64,
+            element,
+            Stride::Packed,
+        )?;
+        let mut previous = None;
+        for k in 0..n {
+            let i = indices
+                .uint(index_component, k)
+                .ok_or_else(|| self.malformed(format!("{what}: sparse index {k} cannot be read")))?;
+            if !usize::try_from(i).is_ok_and(|i| i < count) {
+                return Err(self.malformed(format!(
+                    "{what}: sparse index {i} (sparse element {k}) is out of range for its {count} \
+                     elements"
+                )));
+            }
+            if let Some(p) = previous
+                && i <= p
+            {
+                return Err(self.malformed(format!(
+                    "{what}: sparse indices must strictly increase, but sparse element {k} is {i} \
+                     after {p}"
+                )));
+            }
+            previous = Some(i);
+        }
+        Ok(SparseData { count: n, indices, index_component, values })
     }
 
     /// Reads an `N`-component float attribute that must have `vertices` elements;
@@ -1522,6 +1718,270 @@ mod tests {
         assert!(malformed_message(run(&doc)).contains("not a multiple of 3"));
     }
 
+    fn u16s(values: &[u16]) -> Vec<u8> {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    /// [`document`]'s triangle with POSITION made sparse: its base is bufferView 0 (the
+    /// triangle), `indices` (UNSIGNED_SHORT) are bufferView 1 and `values` bufferView 2, both
+    /// tightly packed at byte offset 0 of their views.
+    fn sparse_document(indices: &[u16], values: &[[f32; 3]]) -> Value {
+        let mut bin = bytes_of(&TRIANGLE);
+        bin.extend(u16s(indices));
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let values_at = bin.len();
+        bin.extend(bytes_of(values));
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"] = json!([
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": indices.len() * 2},
+            {"buffer": 0, "byteOffset": values_at, "byteLength": values.len() * 12},
+        ]);
+        doc["accessors"][0]["sparse"] = json!({
+            "count": indices.len(),
+            "indices": {"bufferView": 1, "componentType": 5123},
+            "values": {"bufferView": 2}
+        });
+        doc
+    }
+
+    #[test]
+    fn sparse_accessor_over_a_base_view_moves_a_vertex() {
+        let doc = sparse_document(&[2], &[[0.5, 2.0, -1.0]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions, vec![Vec3::ZERO, Vec3::X, Vec3::new(0.5, 2.0, -1.0)]);
+        assert_eq!(m.indices, vec![0, 1, 2]);
+        // Two substitutions, the first and the last element.
+        let doc = sparse_document(&[0, 2], &[[-1.0, 0.0, 0.0], [0.0, 3.0, 0.0]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions, vec![Vec3::NEG_X, Vec3::X, Vec3::new(0.0, 3.0, 0.0)]);
+        // A strided base keeps its stride; the substitutions are still tightly packed.
+        let mut bin = Vec::new();
+        for p in TRIANGLE {
+            bin.extend(bytes_of(&[p]));
+            bin.extend([0xAA; 4]);
+        }
+        let values_at = bin.len() + 4;
+        bin.extend([1u8, 0, 0, 0]);
+        bin.extend(bytes_of(&[[5.0, 6.0, 7.0]]));
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"] = json!([
+            {"buffer": 0, "byteOffset": 0, "byteLength": 44, "byteStride": 16},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 16},
+        ]);
+        doc["accessors"][0]["sparse"] = json!({
+            "count": 1,
+            "indices": {"bufferView": 1, "componentType": 5121},
+            "values": {"bufferView": 1, "byteOffset": values_at - 48}
+        });
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions, vec![Vec3::ZERO, Vec3::new(5.0, 6.0, 7.0), Vec3::Y]);
+    }
+
+    #[test]
+    fn sparse_accessor_without_a_buffer_view_is_over_zeros() {
+        // One view: UNSIGNED_INT indices [1, 2] at 0, positions at 8, UNSIGNED_BYTE uv index
+        // [2] at 32, normalised UNSIGNED_SHORT uv [65535, 32768] at 36.
+        let mut bin: Vec<u8> = [1u32, 2].iter().flat_map(|i| i.to_le_bytes()).collect();
+        bin.extend(bytes_of(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]));
+        bin.extend([2, 0, 0, 0]);
+        bin.extend(u16s(&[65535, 32768]));
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"] = json!([{"buffer": 0, "byteLength": 40}]);
+        doc["accessors"] = json!([
+            {"componentType": 5126, "count": 3, "type": "VEC3",
+             "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0], "sparse": {
+                "count": 2,
+                "indices": {"bufferView": 0, "componentType": 5125},
+                "values": {"bufferView": 0, "byteOffset": 8}
+            }},
+            {"componentType": 5123, "normalized": true, "count": 3, "type": "VEC2", "sparse": {
+                "count": 1,
+                "indices": {"bufferView": 0, "byteOffset": 32, "componentType": 5121},
+                "values": {"bufferView": 0, "byteOffset": 36}
+            }}
+        ]);
+        doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(1);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions, TRIANGLE.map(Vec3::from_array).to_vec());
+        assert_eq!(m.uvs, vec![Vec2::ZERO, Vec2::ZERO, Vec2::new(1.0, 32768.0 / 65535.0)]);
+        assert!(m.normals.iter().all(|&n| (n - Vec3::Z).length() < 1e-6));
+    }
+
+    #[test]
+    fn sparse_index_accessors() {
+        // Base indices [0, 1, 2, 0, 0, 0] at 48; UNSIGNED_BYTE sparse indices [4, 5] at 60;
+        // UNSIGNED_SHORT values [2, 3] at 64.
+        let quad = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let mut bin = bytes_of(&quad);
+        bin.extend(u16s(&[0, 1, 2, 0, 0, 0]));
+        bin.extend([4, 5, 0, 0]);
+        bin.extend(u16s(&[2, 3]));
+        let mut doc = document(&bin, 4);
+        let views = doc["bufferViews"].as_array_mut().unwrap();
+        views.push(json!({"buffer": 0, "byteOffset": 48, "byteLength": 12}));
+        views.push(json!({"buffer": 0, "byteOffset": 60, "byteLength": 2}));
+        views.push(json!({"buffer": 0, "byteOffset": 64, "byteLength": 4}));
+        doc["accessors"].as_array_mut().unwrap().push(json!({
+            "bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR", "sparse": {
+                "count": 2,
+                "indices": {"bufferView": 2, "componentType": 5121},
+                "values": {"bufferView": 3}
+            }
+        }));
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.indices, vec![0, 1, 2, 0, 2, 3]);
+        // Without a bufferView: [0, 0, 0] with elements 1 and 2 replaced by 2 and 3 (the
+        // UNSIGNED_SHORT sparse indices [1, 2] are bytes 50..54 of the base indices).
+        let mut zeros = doc.clone();
+        zeros["accessors"][1].as_object_mut().unwrap().remove("bufferView");
+        zeros["accessors"][1]["count"] = json!(3);
+        zeros["accessors"][1]["sparse"]["indices"]["componentType"] = json!(5123);
+        zeros["bufferViews"][2] = json!({"buffer": 0, "byteOffset": 50, "byteLength": 4});
+        let m = &run(&zeros).unwrap()[0].mesh;
+        assert_eq!(m.indices, vec![0, 2, 3]);
+        // A substituted index is range-checked like any other: element 4 becomes 0x0504.
+        doc["bufferViews"][3] = json!({"buffer": 0, "byteOffset": 60, "byteLength": 2});
+        doc["accessors"][1]["sparse"]["count"] = json!(1);
+        let m = malformed_message(run(&doc));
+        assert!(
+            m.contains("indices accessor 1: index 1284 (element 4) is out of range for 4 vertices"),
+            "{m}"
+        );
+    }
+
+    /// Asserts that `doc` is malformed with a message naming POSITION accessor 0 and holding
+    /// `needle`.
+    #[track_caller]
+    fn assert_sparse_error(doc: &Value, needle: &str) {
+        let m = malformed_message(run(doc));
+        assert!(m.contains("POSITION accessor 0") && m.contains(needle), "{m:?} does not mention {needle:?}");
+    }
+
+    #[test]
+    fn sparse_ranges_are_checked() {
+        let good = sparse_document(&[2], &[[0.5, 2.0, -1.0]]);
+        assert_eq!(run(&good).unwrap().len(), 1);
+        // A sparse index past the accessor's count.
+        assert_sparse_error(
+            &sparse_document(&[3], &[[0.0; 3]]),
+            "sparse index 3 (sparse element 0) is out of range for its 3 elements",
+        );
+        assert_sparse_error(
+            &sparse_document(&[0, 65535], &[[0.0; 3]; 2]),
+            "sparse index 65535 (sparse element 1) is out of range",
+        );
+        // Indices that do not strictly increase.
+        assert_sparse_error(
+            &sparse_document(&[1, 1], &[[0.0; 3]; 2]),
+            "sparse indices must strictly increase, but sparse element 1 is 1 after 1",
+        );
+        assert_sparse_error(&sparse_document(&[0, 2, 1], &[[0.0; 3]; 3]), "sparse element 2 is 1 after 2");
+        // A sparse count of 0 or above the accessor's count.
+        for count in [0, 4] {
+            let mut doc = good.clone();
+            doc["accessors"][0]["sparse"]["count"] = json!(count);
+            assert_sparse_error(&doc, &format!("sparse count {count} is not between 1 and its count 3"));
+        }
+        // Indices past their view: too many, or an offset (even one that overflows).
+        let mut doc = good.clone();
+        doc["accessors"][0]["sparse"]["count"] = json!(2);
+        assert_sparse_error(
+            &doc,
+            "sparse indices (2 elements of 2 bytes, stride 2, at offset 0) runs past the end of \
+             bufferView 1 (2 bytes)",
+        );
+        for offset in [2, u64::MAX - 1] {
+            let mut doc = good.clone();
+            doc["accessors"][0]["sparse"]["indices"]["byteOffset"] = json!(offset);
+            assert_sparse_error(&doc, "sparse indices (1 elements of 2 bytes, stride 2, at offset");
+        }
+        // UNSIGNED_INT indices need 4 bytes; the view has 2.
+        let mut doc = good.clone();
+        doc["accessors"][0]["sparse"]["indices"]["componentType"] = json!(5125);
+        assert_sparse_error(&doc, "sparse indices (1 elements of 4 bytes, stride 4");
+        // Values past their view.
+        let mut doc = good.clone();
+        doc["accessors"][0]["sparse"]["values"]["byteOffset"] = json!(4);
+        assert_sparse_error(
+            &doc,
+            "sparse values (1 elements of 12 bytes, stride 12, at offset 4) runs past the end of \
+             bufferView 2 (12 bytes)",
+        );
+        // A values view past its buffer.
+        let mut doc = good.clone();
+        doc["bufferViews"][2]["byteLength"] = json!(100);
+        assert_sparse_error(
+            &doc,
+            "sparse values: bufferView 2 (bytes 40..140) runs past the end of buffer 0 (52 bytes)",
+        );
+        // A byteStride on the indices' or the values' view.
+        let mut doc = good.clone();
+        doc["bufferViews"][1]["byteStride"] = json!(4);
+        assert_sparse_error(&doc, "sparse indices: bufferView 1 has byteStride 4");
+        let mut doc = good.clone();
+        doc["bufferViews"][2]["byteStride"] = json!(12);
+        assert_sparse_error(&doc, "sparse values: bufferView 2 has byteStride 12");
+        // An indices componentType that is not unsigned (caught by validation, which names
+        // the accessor by its path).
+        for component in [5126, 5122, 5120, 1] {
+            let mut doc = good.clone();
+            doc["accessors"][0]["sparse"]["indices"]["componentType"] = json!(component);
+            let m = malformed_message(run(&doc));
+            assert!(m.contains("accessors[0].sparse.indices.componentType"), "{component}: {m}");
+        }
+        // A byteOffset without a bufferView.
+        let mut doc = good.clone();
+        doc["accessors"][0].as_object_mut().unwrap().remove("bufferView");
+        doc["accessors"][0]["byteOffset"] = json!(12);
+        assert_sparse_error(&doc, "has byteOffset 12 but no bufferView");
+        // The substitutions are checked even for a primitive that draws no triangles.
+        let mut doc = sparse_document(&[3], &[[0.0; 3]]);
+        doc["meshes"][0]["primitives"][0]["mode"] = json!(5);
+        doc["accessors"][0]["count"] = json!(2);
+        doc["accessors"][0]["sparse"]["count"] = json!(1);
+        assert_sparse_error(&doc, "sparse index 3 (sparse element 0) is out of range for its 2 elements");
+    }
+
+    #[test]
+    fn huge_sparse_counts_over_zeros_are_refused_before_any_allocation() {
+        // POSITION: 2^31 zeros with one substitution, in a primitive whose 2 indices draw no
+        // triangle. No bytes bound those zeros, so the vertex limit does.
+        let mut doc = sparse_document(&[0], &[[0.0; 3]]);
+        doc["accessors"][0].as_object_mut().unwrap().remove("bufferView");
+        doc["accessors"][0]["count"] = json!(2147483648u64);
+        doc["accessors"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"bufferView": 0, "componentType": 5123, "count": 2, "type": "SCALAR"}));
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+        match run(&doc) {
+            Err(Error::Limit { what, actual, limit, .. }) => {
+                assert_eq!((what, actual, limit), ("vertices in glTF", 2_147_483_648, 24_000_000));
+            }
+            other => panic!("{other:?}"),
+        }
+        // Points are not decoded, so they are not counted.
+        doc["meshes"][0]["primitives"][0]["mode"] = json!(0);
+        assert!(run(&doc).unwrap().is_empty());
+        // A huge NORMAL over zeros is refused by its count, before anything is read.
+        let mut doc = document(&bytes_of(&TRIANGLE), 3);
+        doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 0, "byteLength": 16}));
+        doc["accessors"].as_array_mut().unwrap().push(json!({
+            "componentType": 5126, "count": 1u64 << 40, "type": "VEC3", "sparse": {
+                "count": 1,
+                "indices": {"bufferView": 1, "componentType": 5125},
+                "values": {"bufferView": 1, "byteOffset": 4}
+            }
+        }));
+        doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = json!(1);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains("NORMAL accessor 1 has 1099511627776 elements but POSITION has 3"), "{m}");
+    }
+
     #[test]
     fn wrong_attribute_types_are_named() {
         let mut doc = document(&bytes_of(&TRIANGLE), 3);
@@ -1566,14 +2026,7 @@ mod tests {
         assert!(malformed_message(run(&json!({"hello": 1}))).contains("invalid glTF JSON"));
         let r = import("x", b"{ not json", &Assets::new(), &Limits::default());
         assert!(malformed_message(r).contains("invalid glTF JSON"));
-        // Sparse and required extensions are unsupported, not malformed.
-        let mut doc = document(&bytes_of(&TRIANGLE), 3);
-        doc["accessors"][0]["sparse"] = json!({"count": 1,
-            "indices": {"bufferView": 0, "componentType": 5125}, "values": {"bufferView": 0}});
-        assert!(matches!(
-            run(&doc),
-            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFormat, ref message, .. }) if message.contains("sparse")
-        ));
+        // Required extensions are unsupported, not malformed.
         let mut doc = document(&bytes_of(&TRIANGLE), 3);
         doc["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
         doc["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
