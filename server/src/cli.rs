@@ -438,6 +438,9 @@ fn run_render(
     let scene = scene::parse_with(&json, &limits)?;
     let assets = load_assets(&scene, &maps_dir(scene_path, maps)).map_err(|m| Fail(1, m))?;
     let prepared = tessel_core::prepare(&scene, &assets, &limits)?;
+    for w in &prepared.warnings {
+        eprintln!("tessel: warning: {w}");
+    }
     let frames = frames.max(1);
     let keep = tessel_core::Outputs { layers: outputs.is_some() };
     // Each frame hands its buffers back for the next one to render into, as a framebuffer
@@ -490,8 +493,10 @@ fn run_validate(scene_path: &Path, maps: Option<&Path>) -> Result<(), Fail> {
     let mut problems = tessel_core::passes::prepare::problems(&scene, &assets, &limits);
     if problems.is_empty() {
         // Decode what the scene uses (glTF models): a broken upload is a problem too.
-        if let Err(e) = tessel_core::prepare(&scene, &assets, &limits) {
-            problems.push(e);
+        match tessel_core::prepare(&scene, &assets, &limits) {
+            // Not problems: the scene renders, but a model not as its file intends.
+            Ok(p) => p.warnings.iter().for_each(|w| eprintln!("tessel: warning: {w}")),
+            Err(e) => problems.push(e),
         }
     }
     if problems.is_empty() {

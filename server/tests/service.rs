@@ -447,3 +447,28 @@ async fn readyz_fails_while_the_queue_is_full_and_shutdown_refuses_what_waits_at
     assert_eq!(sample(&text, "tessel_receiving_bytes"), Some(0.0), "{text}");
     assert_eq!(sample(&text, "tessel_connections_open"), Some(0.0), "{text}");
 }
+
+#[tokio::test]
+async fn a_json_answer_warns_of_what_a_model_asks_for_and_tessel_ignores() {
+    // A triangle whose material glows and uses an extension Tessel does not implement.
+    let model = r#"{ "asset": { "version": "2.0" }, "extensionsUsed": ["KHR_materials_sheen"],
+      "buffers": [ { "byteLength": 36, "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA" } ],
+      "bufferViews": [ { "buffer": 0, "byteLength": 36 } ],
+      "accessors": [ { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0] } ],
+      "materials": [ { "emissiveFactor": [1, 1, 1] } ],
+      "meshes": [ { "primitives": [ { "attributes": { "POSITION": 0 }, "material": 0 } ] } ],
+      "nodes": [ { "mesh": 0 } ], "scenes": [ { "nodes": [0] } ], "scene": 0 }"#;
+    let scene = r#"{ "image": { "width": 16, "height": 16 }, "objects": [ { "gltf": "glow.gltf" } ] }"#;
+    let mut req =
+        post_multipart("/v1/render", &[("scene", scene.as_bytes()), ("glow.gltf", model.as_bytes())]);
+    req.headers_mut().insert(header::ACCEPT, "application/json".parse().unwrap());
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    let warnings: Vec<&str> =
+        doc["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    assert!(warnings.iter().all(|w| w.starts_with("/objects/0/gltf: glow.gltf ")), "{warnings:?}");
+    assert!(warnings.iter().any(|w| w.contains("KHR_materials_sheen")), "{warnings:?}");
+    assert!(warnings.iter().any(|w| w.contains("emissive")), "{warnings:?}");
+}

@@ -280,6 +280,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         map_names: Vec::new(),
         composite: None,
         targets: Default::default(),
+        warnings: Vec::new(),
     }
 }
 

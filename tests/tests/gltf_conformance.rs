@@ -174,3 +174,39 @@ fn a_texture_on_texcoord_1_is_read_through_the_second_set() {
     let flat: std::collections::BTreeSet<[u8; 4]> = look("set0_of_two.glb").into_iter().collect();
     assert!(flat.len() <= 3, "{flat:?}");
 }
+
+/// The warnings of preparing one object drawing `doc` (with `bin`) as `name`.
+fn warnings_of(name: &str, doc: &Value, bin: &[u8]) -> Vec<String> {
+    let mut assets = Assets::new();
+    assets.insert(name, pack_glb(&serde_json::to_vec(doc).unwrap(), Some(bin)));
+    let scene = scene(json!({ "gltf": name }));
+    let scene = tessel_core::scene::parse(&serde_json::to_vec(&scene).unwrap()).unwrap();
+    tessel_core::prepare(&scene, &assets, &Limits::default()).unwrap().warnings
+}
+
+#[test]
+fn what_a_model_asks_for_and_tessel_ignores_is_a_warning_naming_it() {
+    let positions = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-0.5, 1.0, 0.0]];
+    let (plain, bin) = mesh_document(&positions, None, None, None, &[0, 1, 2], false);
+    assert_eq!(warnings_of("plain.glb", &plain, &bin), Vec::<String>::new());
+    // Implemented or harmless extensions: no warning.
+    let mut doc = plain.clone();
+    doc["extensionsUsed"] = json!(["KHR_materials_unlit", "KHR_xmp_json_ld"]);
+    assert_eq!(warnings_of("harmless.glb", &doc, &bin), Vec::<String>::new());
+    // An extension that changes the picture and is not implemented.
+    let mut doc = plain.clone();
+    doc["extensionsUsed"] = json!(["KHR_materials_clearcoat"]);
+    doc["materials"][0]["extensions"] = json!({ "KHR_materials_clearcoat": { "clearcoatFactor": 1.0 } });
+    let w = warnings_of("coat.glb", &doc, &bin);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].starts_with("/objects/0/gltf: coat.glb uses the glTF extension KHR_materials_clearcoat"),
+        "{w:?}"
+    );
+    // Emission.
+    let mut doc = plain.clone();
+    doc["materials"][0]["emissiveFactor"] = json!([1.0, 0.5, 0.0]);
+    let w = warnings_of("glow.glb", &doc, &bin);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("emissive"), "{w:?}");
+}

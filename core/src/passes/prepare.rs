@@ -94,6 +94,9 @@ pub struct Prepared {
     pub composite: Option<CompositePlan>,
     /// Frame buffers handed back by [`Prepared::recycle`], for the next frame.
     pub targets: Targets,
+    /// What the scene's models ask for that is ignored although it changes the picture, each
+    /// prefixed with the pointer of the first object that uses the model.
+    pub warnings: Vec<String>,
 }
 
 impl Prepared {
@@ -271,6 +274,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         bound.insert(name, binding);
     }
     let mut gltf_cache: BTreeMap<&str, Arc<ImportedModel>> = BTreeMap::new();
+    let mut warnings = Vec::new();
     let mut objects = Vec::new();
     let mut layers: Vec<LayerPlan> = Vec::new();
     let mut total = 0u64;
@@ -302,6 +306,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                     })?;
                     let model = gltf::import_model(name, bytes, assets, limits)
                         .map_err(|e| with_pointer(e, &format!("{pointer}/gltf")))?;
+                    warnings.extend(model.warnings.iter().map(|w| format!("{pointer}/gltf: {name} {w}")));
                     // The model's images join the scene's maps (decoded once per file).
                     let first = maps.maps.len() as u32;
                     for (k, image) in model.images.into_iter().enumerate() {
@@ -415,6 +420,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         map_names: maps.names,
         composite,
         targets: Targets::default(),
+        warnings,
     })
 }
 

@@ -57,7 +57,9 @@ pub struct RenderDoc {
     pub cube_faces: BTreeMap<String, ImageDoc>,
     /// The timings, as in `tessel render --timings` (one frame).
     pub timings: Timings,
-    /// What the service ignored (uploads the scene does not use).
+    /// What the service ignored: uploads the scene does not use, and what a glTF model asks for
+    /// that Tessel ignores although it changes the picture (an extension it does not implement,
+    /// skins, morph target weights, emission), each naming the object's pointer.
     pub warnings: Vec<String>,
 }
 
@@ -112,7 +114,7 @@ pub(super) async fn on_worker<T: Send + 'static>(
     summary = "Render a scene",
     description = "The scene as `application/json`, or `multipart/form-data` with a part `scene` and one part \
         per map or model, the part's name being the name the scene uses (`curl -F scene=@scene.json \
-        -F wall.png=@wall.png`). Uploads the scene does not use are ignored and listed in `warnings`. \
+        -F wall.png=@wall.png`). Uploads the scene does not use are ignored and listed in `warnings`, as is what a glTF model asks for that Tessel ignores although it changes the picture. \
         Answers `image/png` by default, `image/x-exr` for `Accept: image/x-exr`, and every output as JSON \
         for `Accept: application/json`.",
     params(("Accept" = Option<String>, Header, description = "`image/png` (default), `image/x-exr` or `application/json`")),
@@ -194,7 +196,8 @@ pub(super) async fn render(
             let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
             let r = Instant::now();
             let frame = tessel_core::render_with(&prepared, &cancel, Outputs { layers: want == Want::Json })?;
-            Ok((frame, prepared.encoding, prepare_ms, r.elapsed().as_secs_f64() * 1e3))
+            let render_ms = r.elapsed().as_secs_f64() * 1e3;
+            Ok((frame, prepared.encoding, prepare_ms, render_ms, prepared.warnings))
         })();
         // Observed here, so a render whose client went away is counted too.
         metrics.observe_render(t.elapsed().as_secs_f64());
@@ -207,7 +210,9 @@ pub(super) async fn render(
     });
     let result = job.await?;
     drop(guard);
-    let (frame, encoding, prepare_ms, render_ms) = result?;
+    let (frame, encoding, prepare_ms, render_ms, model_warnings) = result?;
+    let mut warnings = warnings;
+    warnings.extend(model_warnings);
     let timing = std::iter::once(format!("prepare;dur={prepare_ms:.3}"))
         .chain(frame.passes.iter().map(|p| {
             format!("{};dur={:.3}", p.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"), p.ms)

@@ -173,6 +173,10 @@ pub struct GltfModel {
     /// row (`v = 0`, as glTF's texture coordinates have it). A glTF image used both as colour
     /// (sRGB-decoded) and as data (linear) appears twice, once per decoding.
     pub images: Vec<Texture>,
+    /// What the file asks for that Tessel ignores and that changes the picture, a sentence
+    /// each (unimplemented extensions it uses, skins, morph target weights, emission): the model
+    /// renders, but not as the file intends.
+    pub warnings: Vec<String>,
 }
 
 /// Imports a glTF 2.0 model (`.glb` or `.gltf` bytes): its geometry, its materials and the
@@ -231,7 +235,55 @@ pub fn import_model(name: &str, bytes: &[u8], assets: &Assets, limits: &Limits) 
         }
     }
     let images = importer.decode_images(&uses, assets, limits)?;
-    Ok(GltfModel { primitives, images })
+    Ok(GltfModel { primitives, images, warnings: model_warnings(&root) })
+}
+
+/// Extensions that only carry metadata or offer alternatives whose default is what is drawn:
+/// ignoring them changes nothing that is seen.
+const HARMLESS_EXTENSIONS: &[&str] = &["KHR_xmp_json_ld", "KHR_materials_variants"];
+
+/// What a model asks for that Tessel ignores although it changes the picture, one sentence
+/// each: extensions it uses that are neither implemented nor harmless, skins (a skinned mesh is
+/// drawn unposed, placed by its node), morph targets with default weights (the base shape is
+/// drawn), and emissive materials (not lit by themselves here).
+fn model_warnings(root: &json::Root) -> Vec<String> {
+    let mut out = Vec::new();
+    for ext in &root.extensions_used {
+        if !SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext.as_str())
+            && !HARMLESS_EXTENSIONS.contains(&ext.as_str())
+        {
+            out.push(format!(
+                "uses the glTF extension {ext}, which Tessel ignores: it may look different elsewhere"
+            ));
+        }
+    }
+    if !root.skins.is_empty() {
+        out.push(format!(
+            "has {} skin(s), which Tessel ignores: skinned meshes are drawn in their bind pose, placed by their node",
+            root.skins.len()
+        ));
+    }
+    let morphed = root
+        .meshes
+        .iter()
+        .filter(|m| m.weights.as_ref().is_some_and(|w| w.iter().any(|&w| w != 0.0)))
+        .count();
+    if morphed > 0 {
+        out.push(format!(
+            "has {morphed} mesh(es) with morph target weights, which Tessel ignores: their base shape is drawn"
+        ));
+    }
+    let emissive = root
+        .materials
+        .iter()
+        .filter(|m| m.emissive_texture.is_some() || m.emissive_factor.0.iter().any(|&c| c > 0.0))
+        .count();
+    if emissive > 0 {
+        out.push(format!(
+            "has {emissive} emissive material(s); Tessel does not draw emission, so they look darker than intended"
+        ));
+    }
+    out
 }
 
 /// The checks of [`import_model`] that need neither buffers nor images: the framing, the JSON
