@@ -933,3 +933,43 @@ fn a_texture_on_a_texture_coordinate_set_the_mesh_lacks_or_above_1_is_refused() 
         "/materials/0/pbrMetallicRoughness/baseColorTexture/texCoord: TEXCOORD_2 is not supported",
     );
 }
+
+#[test]
+fn a_quantized_triangle_with_its_node_scale_lands_where_the_float_one_does() {
+    // KHR_mesh_quantization: positions as UNSIGNED_SHORT integers, the dequantisation in the
+    // node's scale and translation.
+    let (mut doc, mut bin) = mesh_document(&TRIANGLE, None, None, None, &[0, 1, 2], false);
+    let quantized: [[u16; 3]; 3] = [[2, 4, 0], [4, 4, 0], [2, 6, 0]];
+    // Each element padded to 8 bytes, as glTF aligns vertex attributes.
+    let bytes: Vec<u8> =
+        quantized.iter().flat_map(|p| p.iter().chain(&[0]).flat_map(|c| c.to_le_bytes())).collect();
+    let view = push_view(&mut doc, &mut bin, &bytes);
+    doc["bufferViews"][view]["byteStride"] = json!(8);
+    doc["accessors"][0] = json!({"bufferView": view, "componentType": 5123, "count": 3, "type": "VEC3",
+                                 "min": [2, 4, 0], "max": [4, 6, 0]});
+    doc["nodes"][0]["scale"] = json!([0.5, 0.5, 0.5]);
+    doc["nodes"][0]["translation"] = json!([-1.0, -2.0, 0.0]);
+    doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    let prims = import_bytes("quantized.glb", &glb_of(&doc, &bin)).unwrap();
+    let p = &prims[0];
+    assert_eq!(p.mesh.positions, quantized.map(|q| Vec3::from_array(q.map(f32::from))));
+    let world: Vec<Vec3> = p.mesh.positions.iter().map(|&q| p.transform.transform_point3(q)).collect();
+    let (float_doc, float_bin) = triangle_document();
+    let float = &import_bytes("float.glb", &glb_of(&float_doc, &float_bin)).unwrap()[0];
+    let float_world: Vec<Vec3> =
+        float.mesh.positions.iter().map(|&f| float.transform.transform_point3(f)).collect();
+    assert_eq!(world, float_world);
+    assert_eq!(world, TRIANGLE.map(Vec3::from_array));
+    assert!(p.mesh.normals.iter().all(|n| (*n - Vec3::Z).length() < 1e-6));
+
+    // Without the extension, core glTF's FLOAT positions only.
+    let obj = doc.as_object_mut().unwrap();
+    obj.remove("extensionsUsed");
+    obj.remove("extensionsRequired");
+    assert_decode_error(
+        import_bytes("quantized.glb", &glb_of(&doc, &bin)),
+        DecodeErrorKind::Malformed,
+        "POSITION accessor 0 is UNSIGNED_SHORT VEC3; expected VEC3 of FLOAT",
+    );
+}

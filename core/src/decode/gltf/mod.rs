@@ -49,7 +49,16 @@
 //!   normals are generated when absent), `TEXCOORD_0` (float, or normalised unsigned byte/short
 //!   VEC2), `TEXCOORD_1` (the same, read only when the base colour texture refers to it),
 //!   `TANGENT` (float VEC4), `COLOR_0` (VEC3 or VEC4; float, or normalised unsigned
-//!   byte/short). Other attributes (more UV sets, joints, weights) are ignored.
+//!   byte/short). Other attributes (more UV sets, joints, weights) are ignored. An attribute
+//!   of another type is malformed, naming the attribute and the type.
+//! * `KHR_mesh_quantization`: when a model lists it in `extensionsUsed` (or
+//!   `extensionsRequired`), `POSITION` may also be BYTE, UNSIGNED_BYTE, SHORT or
+//!   UNSIGNED_SHORT, normalised or not; `NORMAL` and `TANGENT` normalised BYTE or SHORT;
+//!   `TEXCOORD_0` and `TEXCOORD_1` any of `POSITION`'s types. Components are dequantised as
+//!   glTF says: normalised unsigned `c / 255` or `c / 65535`, normalised signed
+//!   `max(c / 127, −1)` or `max(c / 32767, −1)`, not normalised the integer as a float. The
+//!   dequantisation scale and offset are the node transforms', applied like any other.
+//!   Without the extension the core glTF types above are the only ones accepted.
 //! * Accessors: dense (a bufferView window, strided or tightly packed) and sparse (glTF 2.0
 //!   §3.6.2.3), for attributes and indices alike. A sparse accessor's elements are its base
 //!   (its bufferView window, or all zeros without one) with `sparse.count` elements replaced:
@@ -87,7 +96,8 @@
 //!   `/images/{i}/uri`). The format is sniffed from the bytes (PNG or JPEG, as glTF allows);
 //!   `mimeType` is not needed and not trusted. Images no imported material uses are never read.
 //! * Not supported (a clear error): any `extensionsRequired` other than `KHR_materials_unlit`
-//!   (Draco, meshopt, quantisation, `KHR_texture_transform`, `KHR_texture_basisu`, ...).
+//!   and `KHR_mesh_quantization` (Draco, meshopt, `KHR_texture_transform`,
+//!   `KHR_texture_basisu`, ...).
 //!   Extensions that are only *used* are ignored: a `KHR_texture_transform` on a texture
 //!   reference is dropped (the texture is sampled untransformed), and so is any other material
 //!   or texture extension.
@@ -148,8 +158,13 @@ pub use material::{AlphaMode, GltfMaterial, GltfTextureRef};
 /// The deepest node hierarchy [`import`] accepts: root nodes are at depth 1.
 pub const MAX_NODE_DEPTH: usize = 64;
 
-/// The only extension a glTF may *require* and still be imported.
-const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
+/// The only extensions a glTF may *require* and still be imported.
+const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit", MESH_QUANTIZATION];
+
+/// The extension that widens the component types vertex attributes may have (see the module
+/// documentation). gltf-json's validator refuses it as a required extension (it has no feature
+/// for it), so [`parse_json`] hides it from the validator.
+const MESH_QUANTIZATION: &str = "KHR_mesh_quantization";
 
 /// One primitive instance of an imported glTF: what to draw, where, and with what.
 #[derive(Debug, Clone, PartialEq)]
@@ -482,6 +497,14 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
     // Texture, sampler, image and image-view indices, so that their errors name a JSON pointer
     // (the validator below would catch them too, in its own path syntax).
     material::check_indices(name, &root)?;
+    // gltf-json's validator refuses every required extension it has no feature for, including
+    // KHR_mesh_quantization, which needs no JSON of its own: validate without it, then put it
+    // back.
+    let mut root = root;
+    let quantization_at = root.extensions_required.iter().position(|e| e == MESH_QUANTIZATION);
+    if let Some(at) = quantization_at {
+        root.extensions_required.remove(at);
+    }
     let document = gltf::Document::from_json(root).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let mut message = String::from("invalid glTF:");
@@ -495,7 +518,11 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
         }
         other => malformed(name, format!("invalid glTF: {other}")),
     })?;
-    Ok(document.into_json())
+    let mut root = document.into_json();
+    if let Some(at) = quantization_at {
+        root.extensions_required.insert(at, MESH_QUANTIZATION.to_owned());
+    }
+    Ok(root)
 }
 
 fn semantic_name(semantic: &Checked<Semantic>) -> String {
@@ -782,13 +809,23 @@ impl AccessorData<'_> {
         }
     }
 
-    /// Component `c` of element `e` as a float, normalising integer types if flagged.
+    /// Component `c` of element `e` as a float: normalised integer types mapped to 0..1
+    /// (unsigned) or −1..1 (signed, the most negative value clamped to −1), other integer types
+    /// as their value (KHR_mesh_quantization); `UNSIGNED_INT` is not a float.
     fn float(&self, e: usize, c: usize) -> Option<f32> {
+        let byte = || self.bytes::<1>(e, c).map(|[b]| b);
+        let short = || self.bytes::<2>(e, c);
         Some(match (self.component, self.normalized) {
             (ComponentType::F32, _) => f32::from_le_bytes(self.bytes::<4>(e, c)?),
-            (ComponentType::U8, true) => f32::from(self.bytes::<1>(e, c)?[0]) / 255.0,
-            (ComponentType::U16, true) => f32::from(u16::from_le_bytes(self.bytes::<2>(e, c)?)) / 65535.0,
-            _ => return None,
+            (ComponentType::U8, true) => f32::from(byte()?) / 255.0,
+            (ComponentType::U8, false) => f32::from(byte()?),
+            (ComponentType::I8, true) => (f32::from(byte()?.cast_signed()) / 127.0).max(-1.0),
+            (ComponentType::I8, false) => f32::from(byte()?.cast_signed()),
+            (ComponentType::U16, true) => f32::from(u16::from_le_bytes(short()?)) / 65535.0,
+            (ComponentType::U16, false) => f32::from(u16::from_le_bytes(short()?)),
+            (ComponentType::I16, true) => (f32::from(i16::from_le_bytes(short()?)) / 32767.0).max(-1.0),
+            (ComponentType::I16, false) => f32::from(i16::from_le_bytes(short()?)),
+            (ComponentType::U32, _) => return None,
         })
     }
 
@@ -823,10 +860,41 @@ fn component_name(component: ComponentType, normalized: bool) -> &'static str {
         (ComponentType::U16, false) => "UNSIGNED_SHORT",
         (ComponentType::U16, true) => "normalized UNSIGNED_SHORT",
         (ComponentType::U32, _) => "UNSIGNED_INT",
-        (ComponentType::I8, _) => "BYTE",
-        (ComponentType::I16, _) => "SHORT",
+        (ComponentType::I8, false) => "BYTE",
+        (ComponentType::I8, true) => "normalized BYTE",
+        (ComponentType::I16, false) => "SHORT",
+        (ComponentType::I16, true) => "normalized SHORT",
     }
 }
+
+/// The (component type, normalized) pairs a float attribute accepts; for a float, normalized
+/// does not matter.
+type Components = &'static [(ComponentType, bool)];
+
+/// `NORMAL`, `TANGENT` and `POSITION` in core glTF.
+const FLOAT_ONLY: Components = &[(ComponentType::F32, false)];
+
+/// `TEXCOORD_n` in core glTF, and `COLOR_0`.
+const FLOAT_OR_UNORM: Components =
+    &[(ComponentType::F32, false), (ComponentType::U8, true), (ComponentType::U16, true)];
+
+/// `NORMAL` and `TANGENT` with KHR_mesh_quantization.
+const FLOAT_OR_SNORM: Components =
+    &[(ComponentType::F32, false), (ComponentType::I8, true), (ComponentType::I16, true)];
+
+/// `POSITION` and `TEXCOORD_n` with KHR_mesh_quantization: float, or any 8- or 16-bit
+/// integer, normalized or not.
+const FLOAT_OR_ANY_SMALL_INT: Components = &[
+    (ComponentType::F32, false),
+    (ComponentType::I8, false),
+    (ComponentType::I8, true),
+    (ComponentType::U8, false),
+    (ComponentType::U8, true),
+    (ComponentType::I16, false),
+    (ComponentType::I16, true),
+    (ComponentType::U16, false),
+    (ComponentType::U16, true),
+];
 
 // ----------------------------------------------------------------------------------- importer
 
@@ -839,6 +907,28 @@ struct Importer<'a> {
 impl<'a> Importer<'a> {
     fn malformed(&self, message: impl Into<String>) -> Error {
         malformed(self.name, message)
+    }
+
+    /// Whether the model uses KHR_mesh_quantization (in `extensionsUsed` or
+    /// `extensionsRequired`), which widens the component types of vertex attributes.
+    fn quantized(&self) -> bool {
+        let root = self.root;
+        root.extensions_used.iter().chain(&root.extensions_required).any(|e| e == MESH_QUANTIZATION)
+    }
+
+    /// The component types `POSITION` may have.
+    fn position_components(&self) -> Components {
+        if self.quantized() { FLOAT_OR_ANY_SMALL_INT } else { FLOAT_ONLY }
+    }
+
+    /// The component types `NORMAL` and `TANGENT` may have.
+    fn direction_components(&self) -> Components {
+        if self.quantized() { FLOAT_OR_SNORM } else { FLOAT_ONLY }
+    }
+
+    /// The component types `TEXCOORD_n` may have.
+    fn texcoord_components(&self) -> Components {
+        if self.quantized() { FLOAT_OR_ANY_SMALL_INT } else { FLOAT_OR_UNORM }
     }
 
     // ------------------------------------------------------------------------------ hierarchy
@@ -1272,11 +1362,9 @@ impl<'a> Importer<'a> {
                 "mesh {mesh} primitive {p}: its material's baseColorTexture reads TEXCOORD_1, which it does not have"
             )));
         };
-        let float_or_unorm =
-            &[(ComponentType::F32, false), (ComponentType::U8, true), (ComponentType::U16, true)][..];
         let acc = self.accessor(i, "TEXCOORD_1")?;
         Ok(self
-            .floats::<2>(&acc, "TEXCOORD_1", vertices, float_or_unorm)?
+            .floats::<2>(&acc, "TEXCOORD_1", vertices, self.texcoord_components())?
             .into_iter()
             .map(Vec2::from_array)
             .collect())
@@ -1286,9 +1374,6 @@ impl<'a> Importer<'a> {
     fn primitive(&self, mode: Mode, prim: &json::mesh::Primitive) -> Result<Option<Mesh>> {
         let attribute =
             |semantic: Semantic| prim.attributes.get(&Checked::Valid(semantic)).map(|a| a.value());
-        let float_only = &[(ComponentType::F32, false)][..];
-        let float_or_unorm =
-            &[(ComponentType::F32, false), (ComponentType::U8, true), (ComponentType::U16, true)][..];
 
         let position_index =
             attribute(Semantic::Positions).ok_or_else(|| self.malformed("no POSITION attribute"))?;
@@ -1299,7 +1384,7 @@ impl<'a> Importer<'a> {
         }
         let mut mesh = Mesh {
             positions: self
-                .floats::<3>(&positions, "POSITION", vertices, float_only)?
+                .floats::<3>(&positions, "POSITION", vertices, self.position_components())?
                 .into_iter()
                 .map(Vec3::from_array)
                 .collect(),
@@ -1319,7 +1404,7 @@ impl<'a> Importer<'a> {
             Some(i) => {
                 let acc = self.accessor(i, "NORMAL")?;
                 mesh.normals = self
-                    .floats::<3>(&acc, "NORMAL", vertices, float_only)?
+                    .floats::<3>(&acc, "NORMAL", vertices, self.direction_components())?
                     .into_iter()
                     .map(|n| Vec3::from_array(n).normalize_or(Vec3::Y))
                     .collect();
@@ -1329,7 +1414,7 @@ impl<'a> Importer<'a> {
         if let Some(i) = attribute(Semantic::TexCoords(0)) {
             let acc = self.accessor(i, "TEXCOORD_0")?;
             mesh.uvs = self
-                .floats::<2>(&acc, "TEXCOORD_0", vertices, float_or_unorm)?
+                .floats::<2>(&acc, "TEXCOORD_0", vertices, self.texcoord_components())?
                 .into_iter()
                 .map(Vec2::from_array)
                 .collect();
@@ -1337,7 +1422,7 @@ impl<'a> Importer<'a> {
         if let Some(i) = attribute(Semantic::Tangents) {
             let acc = self.accessor(i, "TANGENT")?;
             mesh.tangents = self
-                .floats::<4>(&acc, "TANGENT", vertices, float_only)?
+                .floats::<4>(&acc, "TANGENT", vertices, self.direction_components())?
                 .into_iter()
                 .map(|t| {
                     let xyz = Vec3::new(t[0], t[1], t[2]).normalize_or(Vec3::X);
@@ -1348,12 +1433,12 @@ impl<'a> Importer<'a> {
         if let Some(i) = attribute(Semantic::Colors(0)) {
             let acc = self.accessor(i, "COLOR_0")?;
             mesh.colors = if acc.ty == Type::Vec3 {
-                self.floats::<3>(&acc, "COLOR_0", vertices, float_or_unorm)?
+                self.floats::<3>(&acc, "COLOR_0", vertices, FLOAT_OR_UNORM)?
                     .into_iter()
                     .map(|c| Vec3::from_array(c).extend(1.0))
                     .collect()
             } else {
-                self.floats::<4>(&acc, "COLOR_0", vertices, float_or_unorm)?
+                self.floats::<4>(&acc, "COLOR_0", vertices, FLOAT_OR_UNORM)?
                     .into_iter()
                     .map(Vec4::from_array)
                     .collect()
@@ -2041,6 +2126,215 @@ mod tests {
         doc["accessors"][0]["count"] = json!(6);
         let m = malformed_message(run(&doc));
         assert!(m.contains("POSITION accessor 0 is UNSIGNED_SHORT VEC3; expected VEC3 of FLOAT"), "{m}");
+    }
+
+    /// `N`-component integer elements of glTF componentType `component` (5120 BYTE, 5121
+    /// UNSIGNED_BYTE, 5122 SHORT, 5123 UNSIGNED_SHORT), each padded to a multiple of 4 bytes as
+    /// glTF requires of vertex attributes; and that stride.
+    fn quantized<const N: usize>(component: u32, elements: &[[i32; N]]) -> (Vec<u8>, usize) {
+        let size = if component <= 5121 { 1 } else { 2 };
+        let stride = (N * size).next_multiple_of(4);
+        let mut out = Vec::new();
+        for element in elements {
+            for c in element {
+                out.extend(&c.to_le_bytes()[..size]);
+            }
+            out.resize(out.len().next_multiple_of(4), 0);
+        }
+        (out, stride)
+    }
+
+    /// `document`'s float triangle (accessor 0) and, for `semantic`, accessor 1: the three
+    /// `elements` as `component` (see [`quantized`]) of type `ty`, `normalized` or not, in
+    /// bufferView 1 with its byteStride; the model uses KHR_mesh_quantization.
+    fn quantized_document<const N: usize>(
+        semantic: &str,
+        component: u32,
+        ty: &str,
+        normalized: bool,
+        elements: &[[i32; N]; 3],
+    ) -> Value {
+        let (bytes, stride) = quantized(component, elements);
+        let mut bin = bytes_of(&TRIANGLE);
+        bin.extend(&bytes);
+        let mut doc = document(&bin, 3);
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"buffer": 0, "byteOffset": 36, "byteLength": bytes.len(), "byteStride": stride}));
+        let mut accessor = json!({"bufferView": 1, "componentType": component, "count": 3,
+                                  "type": ty, "normalized": normalized});
+        if semantic == "POSITION" {
+            accessor["min"] = json!([-1.0, -1.0, -1.0]);
+            accessor["max"] = json!([1.0, 1.0, 1.0]);
+        }
+        doc["accessors"].as_array_mut().unwrap().push(accessor);
+        doc["meshes"][0]["primitives"][0]["attributes"][semantic] = json!(1);
+        doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+        doc
+    }
+
+    /// `doc` without KHR_mesh_quantization is malformed with `message`.
+    #[track_caller]
+    fn refused_without_quantization(doc: &Value, message: &str) {
+        let mut doc = doc.clone();
+        doc.as_object_mut().unwrap().remove("extensionsUsed");
+        let m = malformed_message(run(&doc));
+        assert!(m.contains(message), "{m}");
+    }
+
+    #[test]
+    fn quantized_positions() {
+        let n = |c: i32, max: f32| c as f32 / max;
+        // SHORT, not normalized: the integers.
+        let doc = quantized_document(
+            "POSITION",
+            5122,
+            "VEC3",
+            false,
+            &[[-3, 0, 32767], [100, -32768, 1], [0, 7, -1]],
+        );
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(
+            m.positions,
+            [Vec3::new(-3.0, 0.0, 32767.0), Vec3::new(100.0, -32768.0, 1.0), Vec3::new(0.0, 7.0, -1.0)]
+        );
+        refused_without_quantization(&doc, "POSITION accessor 1 is SHORT VEC3; expected VEC3 of FLOAT");
+        // UNSIGNED_BYTE, not normalized.
+        let doc = quantized_document("POSITION", 5121, "VEC3", false, &[[0, 0, 0], [255, 0, 0], [0, 128, 1]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.positions, [Vec3::ZERO, Vec3::new(255.0, 0.0, 0.0), Vec3::new(0.0, 128.0, 1.0)]);
+        refused_without_quantization(
+            &doc,
+            "POSITION accessor 1 is UNSIGNED_BYTE VEC3; expected VEC3 of FLOAT",
+        );
+        // BYTE, normalized: c / 127, with -128 clamped to -1.
+        let doc =
+            quantized_document("POSITION", 5120, "VEC3", true, &[[-128, 127, 0], [64, -127, 1], [0, 0, -64]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(
+            m.positions,
+            [
+                Vec3::new(-1.0, 1.0, 0.0),
+                Vec3::new(n(64, 127.0), -1.0, n(1, 127.0)),
+                Vec3::new(0.0, 0.0, n(-64, 127.0))
+            ]
+        );
+        refused_without_quantization(
+            &doc,
+            "POSITION accessor 1 is normalized BYTE VEC3; expected VEC3 of FLOAT",
+        );
+        // Required rather than only used is the same (gltf-json's validator does not know it).
+        let mut required = doc.clone();
+        required.as_object_mut().unwrap().remove("extensionsUsed");
+        required["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+        assert_eq!(run(&required).unwrap()[0].mesh.positions, m.positions);
+        let bytes = serde_json::to_vec(&required).unwrap();
+        check_model("model.gltf", &bytes, &Limits::default()).unwrap();
+        required["extensionsRequired"] = json!(["KHR_mesh_quantization", "KHR_draco_mesh_compression"]);
+        assert!(matches!(
+            run(&required),
+            Err(Error::Decode { kind: DecodeErrorKind::UnsupportedFeature, ref message, .. })
+                if message.contains("KHR_draco_mesh_compression")
+        ));
+        // Even quantized, UNSIGNED_INT is not a position type.
+        let mut doc = quantized_document("POSITION", 5122, "VEC3", false, &[[0; 3]; 3]);
+        doc["accessors"][1]["componentType"] = json!(5125);
+        doc["bufferViews"][1].as_object_mut().unwrap().remove("byteStride");
+        doc["accessors"][1]["count"] = json!(2);
+        let m = malformed_message(run(&doc));
+        assert!(
+            m.contains(
+                "POSITION accessor 1 is UNSIGNED_INT VEC3; expected VEC3 of FLOAT or BYTE or \
+                 normalized BYTE or UNSIGNED_BYTE or normalized UNSIGNED_BYTE or SHORT or \
+                 normalized SHORT or UNSIGNED_SHORT or normalized UNSIGNED_SHORT"
+            ),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn quantized_normals_and_tangents() {
+        // BYTE, normalized: -128 is clamped to -1 before the normal is normalised.
+        let doc =
+            quantized_document("NORMAL", 5120, "VEC3", true, &[[-128, 127, 0], [0, 0, 127], [0, -128, 0]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.normals, [Vec3::new(-1.0, 1.0, 0.0).normalize(), Vec3::Z, Vec3::NEG_Y]);
+        refused_without_quantization(
+            &doc,
+            "NORMAL accessor 1 is normalized BYTE VEC3; expected VEC3 of FLOAT",
+        );
+        // SHORT, normalized: -32768 is clamped to -1.
+        let doc = quantized_document(
+            "NORMAL",
+            5122,
+            "VEC3",
+            true,
+            &[[-32768, 0, 32767], [0, 32767, 0], [0, 0, -32768]],
+        );
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.normals, [Vec3::new(-1.0, 0.0, 1.0).normalize(), Vec3::Y, Vec3::NEG_Z]);
+        refused_without_quantization(
+            &doc,
+            "NORMAL accessor 1 is normalized SHORT VEC3; expected VEC3 of FLOAT",
+        );
+        // Directions must be normalized signed: not plain BYTE, not UNSIGNED_BYTE.
+        let expected = "expected VEC3 of FLOAT or normalized BYTE or normalized SHORT";
+        let doc = quantized_document("NORMAL", 5120, "VEC3", false, &[[0, 0, 1]; 3]);
+        let m = malformed_message(run(&doc));
+        assert!(m.contains(&format!("NORMAL accessor 1 is BYTE VEC3; {expected}")), "{m}");
+        let doc = quantized_document("NORMAL", 5121, "VEC3", true, &[[0, 0, 255]; 3]);
+        let m = malformed_message(run(&doc));
+        assert!(
+            m.contains(&format!("NORMAL accessor 1 is normalized UNSIGNED_BYTE VEC3; {expected}")),
+            "{m}"
+        );
+        // TANGENT: BYTE or SHORT normalized VEC4, w keeping its sign.
+        let doc = quantized_document(
+            "TANGENT",
+            5120,
+            "VEC4",
+            true,
+            &[[127, 0, 0, 127], [0, 127, 0, -128], [-128, 0, 0, 127]],
+        );
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(
+            m.tangents,
+            [Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, -1.0), Vec4::NEG_X.with_w(1.0)]
+        );
+        refused_without_quantization(
+            &doc,
+            "TANGENT accessor 1 is normalized BYTE VEC4; expected VEC4 of FLOAT",
+        );
+        let doc = quantized_document("TANGENT", 5122, "VEC4", true, &[[0, 0, 32767, -32767]; 3]);
+        assert_eq!(run(&doc).unwrap()[0].mesh.tangents, [Vec4::new(0.0, 0.0, 1.0, -1.0); 3]);
+    }
+
+    #[test]
+    fn quantized_texcoords() {
+        let n = |c: i32| c as f32 / 32767.0;
+        // SHORT, normalized: c / 32767, with -32768 clamped to -1.
+        let doc =
+            quantized_document("TEXCOORD_0", 5122, "VEC2", true, &[[-32768, 32767], [16384, -16384], [0, 1]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.uvs, [Vec2::new(-1.0, 1.0), Vec2::new(n(16384), n(-16384)), Vec2::new(0.0, n(1))]);
+        let core_types = "expected VEC2 of FLOAT or normalized UNSIGNED_BYTE or normalized UNSIGNED_SHORT";
+        refused_without_quantization(
+            &doc,
+            &format!("TEXCOORD_0 accessor 1 is normalized SHORT VEC2; {core_types}"),
+        );
+        // UNSIGNED_SHORT, not normalized: the integers.
+        let doc = quantized_document("TEXCOORD_0", 5123, "VEC2", false, &[[0, 65535], [1, 2], [300, 0]]);
+        let m = &run(&doc).unwrap()[0].mesh;
+        assert_eq!(m.uvs, [Vec2::new(0.0, 65535.0), Vec2::new(1.0, 2.0), Vec2::new(300.0, 0.0)]);
+        refused_without_quantization(
+            &doc,
+            &format!("TEXCOORD_0 accessor 1 is UNSIGNED_SHORT VEC2; {core_types}"),
+        );
+        // Core glTF's normalized unsigned types still need no extension.
+        let mut doc = quantized_document("TEXCOORD_0", 5123, "VEC2", true, &[[0, 65535], [65535, 0], [0, 0]]);
+        doc.as_object_mut().unwrap().remove("extensionsUsed");
+        assert_eq!(run(&doc).unwrap()[0].mesh.uvs, [Vec2::Y, Vec2::X, Vec2::ZERO]);
     }
 
     #[test]
