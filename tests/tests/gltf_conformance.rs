@@ -210,3 +210,35 @@ fn what_a_model_asks_for_and_tessel_ignores_is_a_warning_naming_it() {
     assert_eq!(w.len(), 1, "{w:?}");
     assert!(w[0].contains("emissive"), "{w:?}");
 }
+
+#[test]
+fn khr_texture_transform_maps_the_coordinates_as_its_specification_writes() {
+    let mapped = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    // offset (0.1, 0.2), rotation 90° counter-clockwise, scale (1.5, 1.25): by the
+    // specification's `translation · rotation · scale`, (u, v) → (0.1 − 1.25 v, 0.2 + 1.5 u)
+    // (wrapped by the sampler's repeat).
+    let by_hand = mapped.map(|[u, v]| [0.1 - 1.25 * v, 0.2 + 1.5 * u]);
+    let transform =
+        json!({ "offset": [0.1, 0.2], "rotation": std::f32::consts::FRAC_PI_2, "scale": [1.5, 1.25] });
+    let mut assets = Assets::new();
+    assets.insert("by_hand.glb", two_set_quad(by_hand, None, 0));
+    let glb = two_set_quad(mapped, None, 0);
+    // Unpack, add the extension on the base colour texture, repack.
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let mut doc: Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let bin = &glb[20 + json_len + 8..];
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+        json!({ "KHR_texture_transform": transform });
+    doc["extensionsUsed"] = json!(["KHR_materials_unlit", "KHR_texture_transform"]);
+    assets.insert("transformed.glb", pack_glb(&serde_json::to_vec(&doc).unwrap(), Some(bin)));
+    let look = |name: &str| {
+        let mut s = scene(json!({ "gltf": name }));
+        s["camera"]["fov_y"] = json!(30);
+        render(&s, &assets)
+    };
+    let reference = look("by_hand.glb");
+    let colours: std::collections::BTreeSet<[u8; 4]> = reference.iter().copied().collect();
+    assert!(colours.len() >= 5, "the quad shows several texels: {} colours", colours.len());
+    let d = differing(&look("transformed.glb"), &reference);
+    assert!(d <= SIZE as usize / 4, "{d} pixels differ from the coordinates transformed by hand");
+}

@@ -900,19 +900,29 @@ fn textured_glb_corruptions_never_panic() {
 }
 
 #[test]
-fn texture_transform_is_ignored_unless_required() {
+fn texture_transform_is_imported_used_or_required_and_checked() {
     let (mut doc, bin) = textured_document(&checker());
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
-        json!({"KHR_texture_transform": {"offset": [0.5, 0.0], "scale": [2.0, 2.0]}});
+        json!({"KHR_texture_transform": {"offset": [0.5, 0.0], "scale": [2.0, 3.0]}});
     doc["extensionsUsed"] = json!(["KHR_texture_transform"]);
-    let model = import_model_bytes("transform.glb", &glb_of(&doc, &bin)).unwrap();
-    let t = model.primitives[0].material.base_color_texture.unwrap();
-    assert_eq!((t.image, t.scale), (0, 1.0), "imported, untransformed");
-    doc["extensionsRequired"] = json!(["KHR_texture_transform"]);
+    for required in [false, true] {
+        if required {
+            doc["extensionsRequired"] = json!(["KHR_texture_transform"]);
+        }
+        let model = import_model_bytes("transform.glb", &glb_of(&doc, &bin)).unwrap();
+        let t = model.primitives[0].material.base_color_texture.unwrap();
+        let a = t.uv_transform.expect("the transform is imported");
+        // u' = 2u + 0.5, v' = 3v (no rotation).
+        assert_eq!(a.transform_point2(glam::Vec2::new(1.0, 1.0)), glam::Vec2::new(2.5, 3.0));
+        assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    }
+    // A transform that is no transform is malformed, naming where it is.
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"]
+        ["rotation"] = json!("a lot");
     assert_decode_error(
         import_bytes("transform.glb", &glb_of(&doc, &bin)),
-        DecodeErrorKind::UnsupportedFeature,
-        "KHR_texture_transform",
+        DecodeErrorKind::Malformed,
+        "/materials/0/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform",
     );
 }
 

@@ -133,15 +133,15 @@ struct MapTable<'s> {
 }
 
 impl MapTable<'_> {
-    /// Map `k` read through `sampler` with the texture coordinates `uv_set`: a mip-mapped filter
-    /// lets its chain be built on demand.
-    fn binding(&mut self, k: u32, sampler: Sampler, uv_set: u8) -> TextureBinding {
+    /// Map `k` read through `sampler` (with texture coordinate set 0, untransformed): a
+    /// mip-mapped filter lets its chain be built on demand.
+    fn binding(&mut self, k: u32, sampler: Sampler) -> TextureBinding {
         if sampler.needs_mips()
             && let Some(m) = self.maps.get_mut(k as usize)
         {
             m.mips_on_demand();
         }
-        TextureBinding { map: k, sampler, uv_set }
+        TextureBinding { map: k, sampler, uv_set: 0, uv_transform: None }
     }
 
     /// The binding for a scene material's texture: the map's index (decoding or generating it
@@ -185,7 +185,7 @@ impl MapTable<'_> {
                 k
             }
         };
-        Ok(self.binding(k, sampler, 0))
+        Ok(self.binding(k, sampler))
     }
 }
 
@@ -324,8 +324,12 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                                     wrap_v: t.wrap_t,
                                     anisotropy: Sampler::MAX_ANISOTROPY,
                                 };
-                                // `tex_coord` is 0 or 1 (the importer refuses others).
-                                maps.binding(first + t.image as u32, sampler, t.tex_coord.min(1) as u8)
+                                TextureBinding {
+                                    // `tex_coord` is 0 or 1 (the importer refuses others).
+                                    uv_set: t.tex_coord.min(1) as u8,
+                                    uv_transform: t.uv_transform,
+                                    ..maps.binding(first + t.image as u32, sampler)
+                                }
                             });
                             (Arc::new(p.mesh), p.material, p.transform, texture)
                         })

@@ -11,7 +11,7 @@
 pub mod interp;
 pub mod light;
 
-use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use glam::{Affine2, Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
@@ -62,6 +62,10 @@ pub struct TextureBinding {
     pub sampler: Sampler,
     /// The mesh's texture coordinate set it reads ([`Mesh::uv_set`]).
     pub uv_set: u8,
+    /// An affine map of the texture coordinates before the lookup (glTF's
+    /// `KHR_texture_transform`). Affine maps commute with interpolation, so it is applied to
+    /// the vertices' coordinates (and to the footprint's derivatives, its linear part).
+    pub uv_transform: Option<Affine2>,
 }
 
 /// One drawn mesh, as shading sees it.
@@ -273,8 +277,12 @@ impl<'a> ShadeContext<'a> {
         planes.extend(setups.iter().filter(|_| any_textured).map(|(sk, idx, setup)| {
             let s = &self.surfaces[*sk as usize];
             let uvs = s.material.texture.map_or(&[][..], |t| s.mesh.uv_set(t.uv_set));
+            let transform = s.material.texture.and_then(|t| t.uv_transform);
             (self.mode == Mode::Perspective && !uvs.is_empty()).then(|| {
-                let uv = |i: u32| uvs.get(i as usize).copied().unwrap_or_default();
+                let uv = |i: u32| {
+                    let uv = uvs.get(i as usize).copied().unwrap_or_default();
+                    transform.map_or(uv, |a| a.transform_point2(uv))
+                };
                 Plane2::new(setup, [uv(idx[0]), uv(idx[1]), uv(idx[2])])
             })
         }));
@@ -497,9 +505,13 @@ impl<'a> ShadeContext<'a> {
         let g = setup.weights_with_derivatives(self.mode, x, y, step);
         let uvs = mesh.uv_set(t.uv_set);
         if !uvs.is_empty() {
-            let uv: Vec2 = lerp3(uvs, idx, g.w);
-            let duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
-            let duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
+            let mut uv: Vec2 = lerp3(uvs, idx, g.w);
+            let mut duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
+            let mut duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
+            if let Some(a) = t.uv_transform {
+                (uv, duv_dx, duv_dy) =
+                    (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
+            }
             if let Some(map) = self.maps.get(t.map as usize) {
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }

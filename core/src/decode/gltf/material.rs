@@ -13,7 +13,8 @@ use super::{Importer, malformed};
 use crate::error::Result;
 use crate::scene::{Filter, Wrap};
 use crate::texture::Usage;
-use glam::Vec4;
+use glam::{Affine2, Mat2, Vec2, Vec4};
+use serde::Deserialize as _;
 
 /// How a material's alpha is used (glTF `alphaMode`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -39,8 +40,12 @@ pub struct GltfTextureRef {
     pub wrap_s: Wrap,
     /// Wrapping of `v` (`wrapT`).
     pub wrap_t: Wrap,
-    /// The `TEXCOORD_n` set it is sampled with: 0 or 1.
+    /// The `TEXCOORD_n` set it is sampled with: 0 or 1 (`KHR_texture_transform`'s `texCoord`
+    /// when it gives one).
     pub tex_coord: u32,
+    /// Its `KHR_texture_transform`, applied to the texture coordinates before the lookup:
+    /// `translation · rotation · scale` (offset, counter-clockwise rotation in radians, scale).
+    pub uv_transform: Option<Affine2>,
     /// The reference's scale: `normalTexture.scale` (default 1) for a normal map, 1 otherwise.
     pub scale: f32,
 }
@@ -202,6 +207,7 @@ impl Importer<'_> {
                 &format!("{pointer}/pbrMetallicRoughness/baseColorTexture"),
                 info.index.value(),
                 info.tex_coord,
+                info.extensions.as_ref().map(|e| &e.others),
                 1.0,
                 Usage::Color,
                 uses,
@@ -217,6 +223,7 @@ impl Importer<'_> {
                     &format!("{pointer}/normalTexture"),
                     normal.index.value(),
                     normal.tex_coord,
+                    normal.extensions.as_ref().map(|e| &e.others),
                     normal.scale,
                     Usage::Data,
                     uses,
@@ -254,15 +261,26 @@ impl Importer<'_> {
     /// The reference at `pointer` (a texture info object) to texture `texture`, read with
     /// `TEXCOORD_<tex_coord>`; sets 0 and 1 are supported, any other is refused (glTF asks
     /// clients to support two). Its image is noted in `uses`.
+    #[allow(clippy::too_many_arguments)]
     fn texture_ref(
         &self,
         pointer: &str,
         texture: usize,
         tex_coord: u32,
+        extensions: Option<&serde_json::Map<String, serde_json::Value>>,
         scale: f32,
         usage: Usage,
         uses: &mut ImageUses,
     ) -> Result<Option<GltfTextureRef>> {
+        let (uv_transform, tex_coord) = match extensions.and_then(|e| e.get("KHR_texture_transform")) {
+            Some(v) => {
+                let t = texture_transform(v).map_err(|why| {
+                    self.malformed(format!("{pointer}/extensions/KHR_texture_transform: {why}"))
+                })?;
+                (Some(t.matrix()), t.tex_coord.unwrap_or(tex_coord))
+            }
+            None => (None, tex_coord),
+        };
         if tex_coord > 1 {
             return Err(super::unsupported_feature(
                 self.name,
@@ -298,8 +316,48 @@ impl Importer<'_> {
             )));
         }
         let image = uses.slot(image, usage);
-        Ok(Some(GltfTextureRef { image, filter, wrap_s, wrap_t, tex_coord, scale }))
+        Ok(Some(GltfTextureRef { image, filter, wrap_s, wrap_t, tex_coord, uv_transform, scale }))
     }
+}
+
+/// A `KHR_texture_transform` object.
+#[derive(Debug, serde::Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct TextureTransform {
+    #[serde(default)]
+    offset: [f32; 2],
+    #[serde(default)]
+    rotation: f32,
+    #[serde(default = "unit_scale")]
+    scale: [f32; 2],
+    tex_coord: Option<u32>,
+}
+
+fn unit_scale() -> [f32; 2] {
+    [1.0, 1.0]
+}
+
+impl TextureTransform {
+    /// `translation · rotation · scale`, as the extension's specification writes it (GLSL,
+    /// column-major: the rotation's columns are (cos, sin) and (−sin, cos)).
+    fn matrix(&self) -> Affine2 {
+        let (sin, cos) = self.rotation.sin_cos();
+        let rotation = Mat2::from_cols(Vec2::new(cos, sin), Vec2::new(-sin, cos));
+        Affine2::from_mat2_translation(
+            rotation * Mat2::from_diagonal(Vec2::from(self.scale)),
+            Vec2::from(self.offset),
+        )
+    }
+}
+
+/// Parses and checks a `KHR_texture_transform` object (finite numbers).
+fn texture_transform(v: &serde_json::Value) -> std::result::Result<TextureTransform, String> {
+    let t = TextureTransform::deserialize(v).map_err(|e| e.to_string())?;
+    let finite = t.offset.iter().chain(&t.scale).chain([&t.rotation]).all(|c| c.is_finite());
+    if !finite {
+        return Err("offset, rotation and scale must be finite".into());
+    }
+    Ok(t)
 }
 
 #[cfg(test)]

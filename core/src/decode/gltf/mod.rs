@@ -95,12 +95,12 @@
 //!   upload, resolved exactly like buffer URIs (a missing upload is [`Error::MissingAsset`] at
 //!   `/images/{i}/uri`). The format is sniffed from the bytes (PNG or JPEG, as glTF allows);
 //!   `mimeType` is not needed and not trusted. Images no imported material uses are never read.
-//! * Not supported (a clear error): any `extensionsRequired` other than `KHR_materials_unlit`
-//!   and `KHR_mesh_quantization` (Draco, meshopt, `KHR_texture_transform`,
-//!   `KHR_texture_basisu`, ...).
-//!   Extensions that are only *used* are ignored: a `KHR_texture_transform` on a texture
-//!   reference is dropped (the texture is sampled untransformed), and so is any other material
-//!   or texture extension.
+//! * Extensions: `KHR_materials_unlit`; `KHR_texture_transform` on any texture reference
+//!   (offset, rotation, scale and its `texCoord`, applied to the texture coordinates before the
+//!   lookup); `KHR_mesh_quantization` (see Attributes). Any other extension in
+//!   `extensionsRequired` is refused (a clear error naming it: Draco, meshopt,
+//!   `KHR_texture_basisu`, ...); one that is only *used* is ignored, with a warning in
+//!   [`GltfModel::warnings`] unless it cannot change the picture.
 //!
 //! # Textures and samplers
 //!
@@ -159,12 +159,19 @@ pub use material::{AlphaMode, GltfMaterial, GltfTextureRef};
 pub const MAX_NODE_DEPTH: usize = 64;
 
 /// The only extensions a glTF may *require* and still be imported.
-const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit", MESH_QUANTIZATION];
+const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit", TEXTURE_TRANSFORM, MESH_QUANTIZATION];
 
 /// The extension that widens the component types vertex attributes may have (see the module
-/// documentation). gltf-json's validator refuses it as a required extension (it has no feature
-/// for it), so [`parse_json`] hides it from the validator.
+/// documentation).
 const MESH_QUANTIZATION: &str = "KHR_mesh_quantization";
+
+/// The extension that transforms a texture reference's coordinates (read from the reference's
+/// extension map, gltf-json's feature for it being off).
+const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+
+/// Required extensions gltf-json's validator refuses for want of a feature of its own, although
+/// the importer implements them: [`parse_json`] hides them from the validator.
+const HIDDEN_FROM_VALIDATOR: &[&str] = &[MESH_QUANTIZATION, TEXTURE_TRANSFORM];
 
 /// One primitive instance of an imported glTF: what to draw, where, and with what.
 #[derive(Debug, Clone, PartialEq)]
@@ -498,13 +505,11 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
     // (the validator below would catch them too, in its own path syntax).
     material::check_indices(name, &root)?;
     // gltf-json's validator refuses every required extension it has no feature for, including
-    // KHR_mesh_quantization, which needs no JSON of its own: validate without it, then put it
-    // back.
+    // the ones implemented here (HIDDEN_FROM_VALIDATOR): validate without them, then put the
+    // list back as it was.
     let mut root = root;
-    let quantization_at = root.extensions_required.iter().position(|e| e == MESH_QUANTIZATION);
-    if let Some(at) = quantization_at {
-        root.extensions_required.remove(at);
-    }
+    let required = root.extensions_required.clone();
+    root.extensions_required.retain(|e| !HIDDEN_FROM_VALIDATOR.contains(&e.as_str()));
     let document = gltf::Document::from_json(root).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let mut message = String::from("invalid glTF:");
@@ -519,9 +524,7 @@ fn parse_json(name: &str, text: &[u8]) -> Result<json::Root> {
         other => malformed(name, format!("invalid glTF: {other}")),
     })?;
     let mut root = document.into_json();
-    if let Some(at) = quantization_at {
-        root.extensions_required.insert(at, MESH_QUANTIZATION.to_owned());
-    }
+    root.extensions_required = required;
     Ok(root)
 }
 
