@@ -450,14 +450,13 @@ async fn readyz_fails_while_the_queue_is_full_and_shutdown_refuses_what_waits_at
 
 #[tokio::test]
 async fn a_json_answer_warns_of_what_a_model_asks_for_and_tessel_ignores() {
-    // A triangle whose material glows and uses an extension Tessel does not implement.
+    // A triangle under a skin, using an extension Tessel does not implement.
     let model = r#"{ "asset": { "version": "2.0" }, "extensionsUsed": ["KHR_materials_sheen"],
       "buffers": [ { "byteLength": 36, "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA" } ],
       "bufferViews": [ { "buffer": 0, "byteLength": 36 } ],
       "accessors": [ { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0] } ],
-      "materials": [ { "emissiveFactor": [1, 1, 1] } ],
-      "meshes": [ { "primitives": [ { "attributes": { "POSITION": 0 }, "material": 0 } ] } ],
-      "nodes": [ { "mesh": 0 } ], "scenes": [ { "nodes": [0] } ], "scene": 0 }"#;
+      "meshes": [ { "primitives": [ { "attributes": { "POSITION": 0 } } ] } ],
+      "nodes": [ { "mesh": 0 }, {} ], "skins": [ { "joints": [1] } ], "scenes": [ { "nodes": [0, 1] } ], "scene": 0 }"#;
     let scene = r#"{ "image": { "width": 16, "height": 16 }, "objects": [ { "gltf": "glow.gltf" } ] }"#;
     let mut req =
         post_multipart("/v1/render", &[("scene", scene.as_bytes()), ("glow.gltf", model.as_bytes())]);
@@ -470,5 +469,5 @@ async fn a_json_answer_warns_of_what_a_model_asks_for_and_tessel_ignores() {
     assert_eq!(warnings.len(), 2, "{warnings:?}");
     assert!(warnings.iter().all(|w| w.starts_with("/objects/0/gltf: glow.gltf ")), "{warnings:?}");
     assert!(warnings.iter().any(|w| w.contains("KHR_materials_sheen")), "{warnings:?}");
-    assert!(warnings.iter().any(|w| w.contains("emissive")), "{warnings:?}");
+    assert!(warnings.iter().any(|w| w.contains("skin")), "{warnings:?}");
 }

@@ -202,6 +202,8 @@ pub fn unlit() -> SurfaceMaterial {
         shininess: 1.0,
         unlit: true,
         texture: None,
+        emissive: Vec3::ZERO,
+        emissive_texture: None,
         alpha_mode: AlphaMode::Blend,
     }
 }
@@ -215,6 +217,8 @@ pub fn lit(color: Vec3, specular: f32, shininess: f32) -> SurfaceMaterial {
         shininess,
         unlit: false,
         texture: None,
+        emissive: Vec3::ZERO,
+        emissive_texture: None,
         alpha_mode: AlphaMode::Blend,
     }
 }

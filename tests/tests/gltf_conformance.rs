@@ -203,12 +203,76 @@ fn what_a_model_asks_for_and_tessel_ignores_is_a_warning_naming_it() {
         w[0].starts_with("/objects/0/gltf: coat.glb uses the glTF extension KHR_materials_clearcoat"),
         "{w:?}"
     );
-    // Emission.
+    // Skins are ignored: a warning.
     let mut doc = plain.clone();
-    doc["materials"][0]["emissiveFactor"] = json!([1.0, 0.5, 0.0]);
-    let w = warnings_of("glow.glb", &doc, &bin);
+    doc["nodes"] = json!([{ "mesh": 0 }, {}]);
+    doc["scenes"][0]["nodes"] = json!([0, 1]);
+    doc["skins"] = json!([{ "joints": [1] }]);
+    let w = warnings_of("skinned.glb", &doc, &bin);
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].contains("emissive"), "{w:?}");
+    assert!(w[0].contains("skin"), "{w:?}");
+}
+
+/// The 8-bit colour at the image centre.
+fn centre(pixels: &[[u8; 4]]) -> [u8; 4] {
+    pixels[(SIZE / 2 * SIZE + SIZE / 2) as usize]
+}
+
+#[test]
+fn emission_adds_its_factor_texture_and_strength_to_the_lit_colour_and_not_to_the_unlit() {
+    let positions = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
+    let normals = [[0.0, 0.0, 1.0]; 4];
+    let uvs = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let dark = |doc: &mut Value| {
+        // Black base colour, so that only emission shows.
+        doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = json!([0, 0, 0, 1]);
+    };
+    let look = |doc: &Value, bin: &[u8]| {
+        let mut assets = Assets::new();
+        assets.insert("glow.glb", pack_glb(&serde_json::to_vec(doc).unwrap(), Some(bin)));
+        let mut s = scene(json!({ "gltf": "glow.glb" }));
+        s["camera"]["fov_y"] = json!(30);
+        s["ambient"] = json!([0, 0, 0]);
+        render(&s, &assets)
+    };
+    let (mut doc, mut bin) =
+        mesh_document(&positions, None, Some(&normals), Some(&uvs), &[0, 1, 2, 0, 2, 3], false);
+    dark(&mut doc);
+    assert_eq!(centre(&look(&doc, &bin)), [0, 0, 0, 255], "black without emission");
+    doc["materials"][0]["emissiveFactor"] = json!([1.0, 0.5, 0.0]);
+    assert_eq!(centre(&look(&doc, &bin)), [255, 128, 0, 255]);
+    // KHR_materials_emissive_strength scales it.
+    doc["materials"][0]["emissiveFactor"] = json!([0.25, 0.125, 0.0]);
+    doc["materials"][0]["extensions"] =
+        json!({ "KHR_materials_emissive_strength": { "emissiveStrength": 2.0 } });
+    doc["extensionsUsed"] = json!(["KHR_materials_emissive_strength"]);
+    assert_eq!(centre(&look(&doc, &bin)), [128, 64, 0, 255]);
+    // An emission map multiplies the factor: the 16 texels show.
+    doc["materials"][0]["emissiveFactor"] = json!([1.0, 1.0, 1.0]);
+    doc["materials"][0].as_object_mut().unwrap().remove("extensions");
+    let view = push_view(&mut doc, &mut bin, &sixteen_colours());
+    doc["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    doc["samplers"] = json!([{"magFilter": 9728, "minFilter": 9728}]);
+    doc["textures"] = json!([{"source": 0, "sampler": 0}]);
+    doc["materials"][0]["emissiveTexture"] = json!({"index": 0});
+    let glowing = look(&doc, &bin);
+    let colours: std::collections::BTreeSet<[u8; 4]> = glowing.iter().copied().collect();
+    assert!(colours.len() >= 16, "{} colours", colours.len());
+    // The same map as an unlit base colour: the same picture, since the base is black and
+    // no light falls.
+    let (mut unlit, mut ubin) =
+        mesh_document(&positions, None, Some(&normals), Some(&uvs), &[0, 1, 2, 0, 2, 3], true);
+    let view = push_view(&mut unlit, &mut ubin, &sixteen_colours());
+    unlit["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    unlit["samplers"] = json!([{"magFilter": 9728, "minFilter": 9728}]);
+    unlit["textures"] = json!([{"source": 0, "sampler": 0}]);
+    unlit["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
+    assert_eq!(differing(&glowing, &look(&unlit, &ubin)), 0);
+    // Unlit materials do not emit.
+    let mut doc = unlit.clone();
+    doc["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorFactor": [0, 0, 0, 1] });
+    doc["materials"][0]["emissiveFactor"] = json!([1.0, 1.0, 1.0]);
+    assert_eq!(centre(&look(&doc, &ubin)), [0, 0, 0, 255]);
 }
 
 #[test]

@@ -16,7 +16,7 @@ use super::frame::Frame;
 use super::targets::Targets;
 use crate::assets::Assets;
 use crate::cancel::Cancel;
-use crate::decode::gltf::{self, AlphaMode, GltfMaterial};
+use crate::decode::gltf::{self, AlphaMode, GltfMaterial, GltfTextureRef};
 use crate::decode::image::decode_image;
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, camera, primitives};
@@ -120,7 +120,19 @@ impl Prepared {
 
 /// A decoded glTF file: each primitive's mesh (shared by every object using the file), its
 /// material and its node transform.
-type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, Option<TextureBinding>)>;
+type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, [Option<TextureBinding>; 2])>;
+
+/// The binding of a glTF texture reference whose image is map `first + t.image`: its sampler,
+/// coordinate set (0 or 1: the importer refuses others) and transform.
+fn gltf_binding(maps: &mut MapTable<'_>, first: u32, t: GltfTextureRef) -> TextureBinding {
+    let sampler =
+        Sampler { filter: t.filter, wrap: t.wrap_s, wrap_v: t.wrap_t, anisotropy: Sampler::MAX_ANISOTROPY };
+    TextureBinding {
+        uv_set: t.tex_coord.min(1) as u8,
+        uv_transform: t.uv_transform,
+        ..maps.binding(first + t.image as u32, sampler)
+    }
+}
 
 /// The maps of a render, each decoded once per name and usage.
 struct MapTable<'s> {
@@ -317,21 +329,11 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                         .primitives
                         .into_iter()
                         .map(|p| {
-                            let texture = p.material.base_color_texture.map(|t| {
-                                let sampler = Sampler {
-                                    filter: t.filter,
-                                    wrap: t.wrap_s,
-                                    wrap_v: t.wrap_t,
-                                    anisotropy: Sampler::MAX_ANISOTROPY,
-                                };
-                                TextureBinding {
-                                    // `tex_coord` is 0 or 1 (the importer refuses others).
-                                    uv_set: t.tex_coord.min(1) as u8,
-                                    uv_transform: t.uv_transform,
-                                    ..maps.binding(first + t.image as u32, sampler)
-                                }
-                            });
-                            (Arc::new(p.mesh), p.material, p.transform, texture)
+                            let mut bind =
+                                |t: Option<GltfTextureRef>| t.map(|t| gltf_binding(&mut maps, first, t));
+                            let textures =
+                                [bind(p.material.base_color_texture), bind(p.material.emissive_texture)];
+                            (Arc::new(p.mesh), p.material, p.transform, textures)
                         })
                         .collect();
                     let prims = Arc::new(prims);
@@ -339,7 +341,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                     prims
                 }
             };
-            for (mesh, gm, transform, gltf_texture) in prims.iter() {
+            for (mesh, gm, transform, [gltf_texture, emissive_texture]) in prims.iter() {
                 let (m, c) = match scene_material {
                     // A scene material replaces the file's.
                     Some(m) => (surface(m, Vec3::ONE, 1.0, texture), cull(m.cull)),
@@ -347,6 +349,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                         let base = scene::Material { unlit: gm.unlit, ..Default::default() };
                         let c = if gm.double_sided { Cull::None } else { Cull::Back };
                         let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_texture);
+                        (m.emissive, m.emissive_texture) = (gm.emissive, *emissive_texture);
                         m.alpha_mode = match gm.alpha_mode {
                             AlphaMode::Opaque => crate::shade::AlphaMode::Opaque,
                             AlphaMode::Mask(cutoff) => crate::shade::AlphaMode::Mask(cutoff),
@@ -449,6 +452,8 @@ fn surface(m: &scene::Material, tint: Vec3, alpha: f32, texture: Option<TextureB
         shininess: m.shininess,
         unlit: m.unlit,
         texture,
+        emissive: Vec3::ZERO,
+        emissive_texture: None,
         alpha_mode: crate::shade::AlphaMode::Blend,
     }
 }

@@ -34,6 +34,10 @@ pub struct SurfaceMaterial {
     pub unlit: bool,
     /// A colour map multiplying the base colour (RGB and alpha), through the mesh's UVs.
     pub texture: Option<TextureBinding>,
+    /// Linear emitted colour, added to the lit colour (not to an unlit one).
+    pub emissive: Vec3,
+    /// A colour map multiplying [`SurfaceMaterial::emissive`].
+    pub emissive_texture: Option<TextureBinding>,
     /// What the final alpha means.
     pub alpha_mode: AlphaMode,
 }
@@ -344,7 +348,8 @@ impl<'a> ShadeContext<'a> {
                     let idx = idx.map(|i| i as usize);
                     let plane = planes.get(run as usize).and_then(Option::as_ref);
                     let batch = match (surface.material.texture, plane) {
-                        (Some(t), Some(plane)) if len > 1 => {
+                        // An emission map needs its own lookup: the general path.
+                        (Some(t), Some(plane)) if len > 1 && surface.material.emissive_texture.is_none() => {
                             self.maps.get(t.map as usize).map(|map| (t, map, plane))
                         }
                         _ => None,
@@ -401,7 +406,8 @@ impl<'a> ShadeContext<'a> {
                     }
                     for ((o, i), texel) in dst.iter_mut().zip(span).zip(texels.iter()) {
                         let base = color * Vec4::from_array(*texel);
-                        *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None);
+                        let emitted = surface.material.emissive;
+                        *o = self.finish(surface, idx, setup, [ndc_x(i as u32), y], base, None, emitted);
                     }
                     false
                 };
@@ -489,39 +495,63 @@ impl<'a> ShadeContext<'a> {
         [x, y]: [f64; 2],
         step: [f64; 2],
     ) -> [f32; 4] {
-        let mesh = s.mesh;
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
-        let Some(t) = m.texture else { return self.finish(s, idx, setup, [x, y], base, None) };
+        let emitted = match m.emissive_texture {
+            Some(e) if m.emissive != Vec3::ZERO && !m.unlit => {
+                let g = setup.weights_with_derivatives(self.mode, x, y, step);
+                self.lookup(s.mesh, idx, &g, step, e)
+                    .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate())
+            }
+            _ => m.emissive,
+        };
+        let Some(t) = m.texture else { return self.finish(s, idx, setup, [x, y], base, None, emitted) };
         if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
             if let Some(map) = self.maps.get(t.map as usize) {
                 let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
-            return self.finish(s, idx, setup, [x, y], base, None);
+            return self.finish(s, idx, setup, [x, y], base, None, emitted);
         }
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
         let g = setup.weights_with_derivatives(self.mode, x, y, step);
-        let uvs = mesh.uv_set(t.uv_set);
-        if !uvs.is_empty() {
-            let mut uv: Vec2 = lerp3(uvs, idx, g.w);
-            let mut duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
-            let mut duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
-            if let Some(a) = t.uv_transform {
-                (uv, duv_dx, duv_dy) =
-                    (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
-            }
-            if let Some(map) = self.maps.get(t.map as usize) {
-                base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
-            }
+        if let Some(texel) = self.lookup(s.mesh, idx, &g, step, t) {
+            base *= Vec4::from_array(texel);
         }
-        self.finish(s, idx, setup, [x, y], base, Some(g.w))
+        self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted)
+    }
+
+    /// The texel of `t` at a sample with weights and derivatives `g` (its coordinate set,
+    /// transform and footprint), or `None` when the mesh has no such set or the map is missing.
+    #[inline(always)]
+    fn lookup(
+        &self,
+        mesh: &Mesh,
+        idx: [usize; 3],
+        g: &interp::Gradient,
+        step: [f64; 2],
+        t: TextureBinding,
+    ) -> Option<[f32; 4]> {
+        let uvs = mesh.uv_set(t.uv_set);
+        if uvs.is_empty() {
+            return None;
+        }
+        let mut uv: Vec2 = lerp3(uvs, idx, g.w);
+        let mut duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
+        let mut duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
+        if let Some(a) = t.uv_transform {
+            (uv, duv_dx, duv_dy) =
+                (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
+        }
+        Some(self.maps.get(t.map as usize)?.sample(&t.sampler, uv, duv_dx, duv_dy))
     }
 
     /// The rest of a sample once its base colour (material × texture) is known: vertex colour,
-    /// lighting, alpha mode. `wv` are the sample's weights if the caller has them.
+    /// lighting (plus `emitted`), alpha mode. `wv` are the sample's weights if the caller has
+    /// them.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
         s: &Surface<'_>,
@@ -530,6 +560,7 @@ impl<'a> ShadeContext<'a> {
         [x, y]: [f64; 2],
         mut base: Vec4,
         wv: Option<[f32; 3]>,
+        emitted: Vec3,
     ) -> [f32; 4] {
         let mesh = s.mesh;
         let m = &s.material;
@@ -553,7 +584,7 @@ impl<'a> ShadeContext<'a> {
             let v = (self.eye - p).normalize_or(Vec3::Z);
             let params =
                 SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
-            blinn_phong(self.lights, self.ambient, &params, p, n, v)
+            blinn_phong(self.lights, self.ambient, &params, p, n, v) + emitted
         };
         premultiply(rgb.extend(base.w), m.alpha_mode)
     }

@@ -13,7 +13,7 @@ use super::{Importer, malformed};
 use crate::error::Result;
 use crate::scene::{Filter, Wrap};
 use crate::texture::Usage;
-use glam::{Affine2, Mat2, Vec2, Vec4};
+use glam::{Affine2, Mat2, Vec2, Vec3, Vec4};
 use serde::Deserialize as _;
 
 /// How a material's alpha is used (glTF `alphaMode`).
@@ -61,6 +61,11 @@ pub struct GltfMaterial {
     /// `normalTexture` (tangent space, decoded as data), its `scale` in
     /// [`GltfTextureRef::scale`].
     pub normal_texture: Option<GltfTextureRef>,
+    /// Linear emitted colour: `emissiveFactor` times `KHR_materials_emissive_strength`'s
+    /// `emissiveStrength` (1 without it).
+    pub emissive: Vec3,
+    /// `emissiveTexture`, decoded as colour, multiplying [`GltfMaterial::emissive`].
+    pub emissive_texture: Option<GltfTextureRef>,
     /// `alphaMode`, with `alphaCutoff` for [`AlphaMode::Mask`].
     pub alpha_mode: AlphaMode,
     /// Whether the material has `KHR_materials_unlit`: draw the base colour without lighting.
@@ -78,6 +83,8 @@ impl Default for GltfMaterial {
             base_color: Vec4::ONE,
             base_color_texture: None,
             normal_texture: None,
+            emissive: Vec3::ZERO,
+            emissive_texture: None,
             alpha_mode: AlphaMode::Opaque,
             unlit: false,
             double_sided: false,
@@ -247,10 +254,44 @@ impl Importer<'_> {
                 return Err(self.malformed(format!("{pointer}/alphaMode is not OPAQUE, MASK or BLEND")));
             }
         };
+        let strength = match m
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get("KHR_materials_emissive_strength"))
+        {
+            None => 1.0,
+            Some(v) => match v.get("emissiveStrength").map(serde_json::Value::as_f64) {
+                None => 1.0,
+                Some(Some(s)) if s.is_finite() && s >= 0.0 => s as f32,
+                Some(_) => {
+                    return Err(self.malformed(format!(
+                        "{pointer}/extensions/KHR_materials_emissive_strength/emissiveStrength is not a number ≥ 0"
+                    )));
+                }
+            },
+        };
+        let emissive = Vec3::from_array(m.emissive_factor.0) * strength;
+        if !emissive.is_finite() {
+            return Err(self.malformed(format!("{pointer}/emissiveFactor is not finite")));
+        }
+        let emissive_texture = match &m.emissive_texture {
+            Some(info) => self.texture_ref(
+                &format!("{pointer}/emissiveTexture"),
+                info.index.value(),
+                info.tex_coord,
+                info.extensions.as_ref().map(|e| &e.others),
+                1.0,
+                Usage::Color,
+                uses,
+            )?,
+            None => None,
+        };
         Ok(GltfMaterial {
             base_color,
             base_color_texture,
             normal_texture,
+            emissive,
+            emissive_texture,
             alpha_mode,
             unlit: m.extensions.as_ref().is_some_and(|e| e.unlit.is_some()),
             double_sided: m.double_sided,

@@ -85,9 +85,11 @@
 //!   determinant flips which screen-space winding is front; preparation applies that rule to
 //!   culling and to which side two-sided lighting lights (`passes::prepare`, `Drawable::mirrored`).
 //! * Materials: `baseColorFactor`, `baseColorTexture`, `normalTexture` (with its `scale`),
-//!   `alphaMode` and `alphaCutoff`, `doubleSided`, `KHR_materials_unlit` and the name (see
-//!   below for textures). Metallic-roughness, occlusion and emissive textures and factors are
-//!   not imported, and their images are not decoded. A primitive without a material gets glTF's
+//!   `emissiveFactor` and `emissiveTexture` (with `KHR_materials_emissive_strength`; emission
+//!   is added to the lit colour), `alphaMode` and `alphaCutoff`, `doubleSided`,
+//!   `KHR_materials_unlit` and the name (see below for textures). Metallic-roughness and
+//!   occlusion textures and factors are not imported (the renderer lights with Blinn-Phong),
+//!   and their images are not decoded. A primitive without a material gets glTF's
 //!   default material.
 //! * Images: each glTF image some imported material uses is decoded once per use (colour or
 //!   data) into [`GltfModel::images`], level 0 only (mip chains are the renderer's business).
@@ -95,7 +97,8 @@
 //!   upload, resolved exactly like buffer URIs (a missing upload is [`Error::MissingAsset`] at
 //!   `/images/{i}/uri`). The format is sniffed from the bytes (PNG or JPEG, as glTF allows);
 //!   `mimeType` is not needed and not trusted. Images no imported material uses are never read.
-//! * Extensions: `KHR_materials_unlit`; `KHR_texture_transform` on any texture reference
+//! * Extensions: `KHR_materials_unlit`; `KHR_materials_emissive_strength`;
+//!   `KHR_texture_transform` on any texture reference
 //!   (offset, rotation, scale and its `texCoord`, applied to the texture coordinates before the
 //!   lookup); `KHR_mesh_quantization` (see Attributes). Any other extension in
 //!   `extensionsRequired` is refused (a clear error naming it: Draco, meshopt,
@@ -159,7 +162,11 @@ pub use material::{AlphaMode, GltfMaterial, GltfTextureRef};
 pub const MAX_NODE_DEPTH: usize = 64;
 
 /// The only extensions a glTF may *require* and still be imported.
-const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit", TEXTURE_TRANSFORM, MESH_QUANTIZATION];
+const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
+    &["KHR_materials_unlit", TEXTURE_TRANSFORM, MESH_QUANTIZATION, EMISSIVE_STRENGTH];
+
+/// The extension that scales a material's emission (read from the material's extension map).
+const EMISSIVE_STRENGTH: &str = "KHR_materials_emissive_strength";
 
 /// The extension that widens the component types vertex attributes may have (see the module
 /// documentation).
@@ -171,7 +178,7 @@ const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
 
 /// Required extensions gltf-json's validator refuses for want of a feature of its own, although
 /// the importer implements them: [`parse_json`] hides them from the validator.
-const HIDDEN_FROM_VALIDATOR: &[&str] = &[MESH_QUANTIZATION, TEXTURE_TRANSFORM];
+const HIDDEN_FROM_VALIDATOR: &[&str] = &[MESH_QUANTIZATION, TEXTURE_TRANSFORM, EMISSIVE_STRENGTH];
 
 /// One primitive instance of an imported glTF: what to draw, where, and with what.
 #[derive(Debug, Clone, PartialEq)]
@@ -266,8 +273,8 @@ const HARMLESS_EXTENSIONS: &[&str] = &["KHR_xmp_json_ld", "KHR_materials_variant
 
 /// What a model asks for that Tessel ignores although it changes the picture, one sentence
 /// each: extensions it uses that are neither implemented nor harmless, skins (a skinned mesh is
-/// drawn unposed, placed by its node), morph targets with default weights (the base shape is
-/// drawn), and emissive materials (not lit by themselves here).
+/// drawn unposed, placed by its node) and morph targets with default weights (the base shape is
+/// drawn).
 fn model_warnings(root: &json::Root) -> Vec<String> {
     let mut out = Vec::new();
     for ext in &root.extensions_used {
@@ -293,16 +300,6 @@ fn model_warnings(root: &json::Root) -> Vec<String> {
     if morphed > 0 {
         out.push(format!(
             "has {morphed} mesh(es) with morph target weights, which Tessel ignores: their base shape is drawn"
-        ));
-    }
-    let emissive = root
-        .materials
-        .iter()
-        .filter(|m| m.emissive_texture.is_some() || m.emissive_factor.0.iter().any(|&c| c > 0.0))
-        .count();
-    if emissive > 0 {
-        out.push(format!(
-            "has {emissive} emissive material(s); Tessel does not draw emission, so they look darker than intended"
         ));
     }
     out
@@ -1343,7 +1340,8 @@ impl<'a> Importer<'a> {
             if let Some(mut decoded) = decoded {
                 let material = self.material(prim, uses)?;
                 // The second texture coordinate set, only when a texture that is drawn reads it.
-                if material.base_color_texture.is_some_and(|t| t.tex_coord == 1) {
+                let drawn = [material.base_color_texture, material.emissive_texture];
+                if drawn.iter().flatten().any(|t| t.tex_coord == 1) {
                     decoded.uvs1 = self.second_uv_set(mesh, p, prim, decoded.positions.len())?;
                 }
                 out.push((decoded, material));
@@ -1362,7 +1360,7 @@ impl<'a> Importer<'a> {
     ) -> Result<Vec<Vec2>> {
         let Some(i) = prim.attributes.get(&Checked::Valid(Semantic::TexCoords(1))).map(|a| a.value()) else {
             return Err(self.malformed(format!(
-                "mesh {mesh} primitive {p}: its material's baseColorTexture reads TEXCOORD_1, which it does not have"
+                "mesh {mesh} primitive {p}: a texture of its material reads TEXCOORD_1, which it does not have"
             )));
         };
         let acc = self.accessor(i, "TEXCOORD_1")?;
