@@ -211,6 +211,15 @@ fn what_a_model_asks_for_and_tessel_ignores_is_a_warning_naming_it() {
     let w = warnings_of("skinned.glb", &doc, &bin);
     assert_eq!(w.len(), 1, "{w:?}");
     assert!(w[0].contains("skin"), "{w:?}");
+    // Points are not drawn: a warning.
+    let mut doc = plain.clone();
+    doc["meshes"][0]["primitives"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({ "attributes": { "POSITION": 0 }, "mode": 0 }));
+    let w = warnings_of("points.glb", &doc, &bin);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("1 point or line primitive(s), which Tessel does not draw"), "{w:?}");
 }
 
 /// The 8-bit colour at the image centre.

@@ -273,8 +273,8 @@ const HARMLESS_EXTENSIONS: &[&str] = &["KHR_xmp_json_ld", "KHR_materials_variant
 
 /// What a model asks for that Tessel ignores although it changes the picture, one sentence
 /// each: extensions it uses that are neither implemented nor harmless, skins (a skinned mesh is
-/// drawn unposed, placed by its node) and morph targets with default weights (the base shape is
-/// drawn).
+/// drawn unposed, placed by its node), morph targets with default weights (the base shape is
+/// drawn), point and line primitives (not drawn), and normal and occlusion maps (not applied).
 fn model_warnings(root: &json::Root) -> Vec<String> {
     let mut out = Vec::new();
     for ext in &root.extensions_used {
@@ -301,6 +301,31 @@ fn model_warnings(root: &json::Root) -> Vec<String> {
         out.push(format!(
             "has {morphed} mesh(es) with morph target weights, which Tessel ignores: their base shape is drawn"
         ));
+    }
+    let not_triangles = root
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .filter(|p| {
+            matches!(p.mode, Checked::Valid(Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip))
+        })
+        .count();
+    if not_triangles > 0 {
+        out.push(format!("has {not_triangles} point or line primitive(s), which Tessel does not draw"));
+    }
+    for (what, n) in [
+        (
+            "normal map(s) (normalTexture), which Tessel does not apply yet",
+            root.materials.iter().filter(|m| m.normal_texture.is_some()).count(),
+        ),
+        (
+            "occlusion map(s) (occlusionTexture), which Tessel ignores",
+            root.materials.iter().filter(|m| m.occlusion_texture.is_some()).count(),
+        ),
+    ] {
+        if n > 0 {
+            out.push(format!("has {n} {what}"));
+        }
     }
     out
 }
