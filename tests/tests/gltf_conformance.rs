@@ -315,3 +315,31 @@ fn khr_texture_transform_maps_the_coordinates_as_its_specification_writes() {
     let d = differing(&look("transformed.glb"), &reference);
     assert!(d <= SIZE as usize / 4, "{d} pixels differ from the coordinates transformed by hand");
 }
+
+#[test]
+fn khronos_simple_sparse_accessor_lifts_its_three_vertices() {
+    // A 6 × 1 grid of 14 vertices; the sparse POSITION accessor moves vertices 8, 10 and 12 of
+    // the top row up to y = 2, 3 and 4 (Khronos' SimpleSparseAccessor). Seen head on, unlit.
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/gltf/SimpleSparseAccessor.gltf");
+    let bytes = std::fs::read(fixture).unwrap();
+    let covered = |gltf: &[u8]| {
+        let mut assets = Assets::new();
+        assets.insert("sparse.gltf", gltf.to_vec());
+        let s = json!({
+            "image": { "width": SIZE, "height": SIZE, "encoding": "linear" },
+            "camera": { "eye": [3, 2, 8], "target": [3, 2, 0], "fov_y": 60 },
+            "materials": { "white": { "color": [1, 1, 1], "unlit": true } },
+            "objects": [ { "gltf": "sparse.gltf", "material": "white" } ]
+        });
+        render(&s, &assets).iter().filter(|p| p[0] > 128).count()
+    };
+    let sparse = covered(&bytes);
+    // The same file with the sparse substitution removed: the flat grid, 6 × 1.
+    let mut doc: Value = serde_json::from_slice(&bytes).unwrap();
+    doc["accessors"][1].as_object_mut().unwrap().remove("sparse");
+    let flat = covered(&serde_json::to_vec(&doc).unwrap());
+    // Three triangles of heights 1, 2 and 3 on a base of 2 rise above the row: +6 on 6.
+    let ratio = sparse as f64 / flat as f64;
+    assert!(flat > 300, "{flat} pixels");
+    assert!((1.85..2.15).contains(&ratio), "covered {sparse} against {flat}: ratio {ratio}");
+}
