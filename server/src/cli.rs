@@ -14,23 +14,7 @@ use tessel_core::{Cancel, Limits, scene};
 use crate::files::{load_assets, read_bounded};
 use crate::timings::Timings;
 
-/// The default scene, embedded.
-pub const DEFAULT_SCENE: &str = include_str!("../../fixtures/default/scene.json");
-
-/// The maps and models the default scene names, embedded with it.
-pub const DEFAULT_ASSETS: &[(&str, &[u8])] = &[
-    ("Duck.glb", include_bytes!("../../fixtures/gltf/Duck.glb")),
-    ("badge.png", include_bytes!("../../fixtures/default/badge.png")),
-];
-
-/// The default scene's assets.
-pub fn default_assets() -> tessel_core::Assets {
-    let mut a = tessel_core::Assets::new();
-    for (name, bytes) in DEFAULT_ASSETS {
-        a.insert(*name, bytes.to_vec());
-    }
-    a
-}
+pub use crate::defaults::{DEFAULT_ASSETS, DEFAULT_SCENE, default_assets};
 
 #[derive(Parser)]
 #[command(

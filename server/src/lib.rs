@@ -5,6 +5,7 @@
 
 pub mod allocator;
 pub mod cli;
+pub mod defaults;
 pub mod files;
 pub mod http;
 pub mod timings;

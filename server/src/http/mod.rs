@@ -93,7 +93,7 @@ impl AppState {
             pool: (workers, queue),
             admitted: Arc::new(Semaphore::new(workers + queue)),
             running: Arc::new(Semaphore::new(workers)),
-            default_assets: Arc::new(crate::cli::default_assets()),
+            default_assets: Arc::new(crate::defaults::default_assets()),
             metrics: Arc::new(Metrics::new(workers, queue, connections.max_connections, receiving)),
             shutdown: Shutdown::default(),
             drain: Duration::ZERO,
@@ -227,7 +227,7 @@ async fn readyz(State(state): State<AppState>) -> Response {
     responses((status = 200, description = "The default scene", body = openapi::SceneDocument))
 )]
 async fn default_scene() -> Response {
-    json_response(crate::cli::DEFAULT_SCENE.as_bytes().to_vec())
+    json_response(crate::defaults::DEFAULT_SCENE.as_bytes().to_vec())
 }
 
 /// `GET /v1/schema`.
