@@ -19,6 +19,7 @@ pub mod assets;
 pub mod cancel;
 pub mod color;
 pub mod composite;
+pub mod cpu;
 pub mod decode;
 pub mod error;
 pub mod geometry;

@@ -166,7 +166,7 @@ pub fn raster(t: &Tri, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
         Shape::Small(s) => raster_small(t, s, rect, depth, ids),
         Shape::Big { x, y } => {
             #[cfg(target_arch = "x86_64")]
-            let avx2 = std::is_x86_feature_detected!("avx2");
+            let avx2 = crate::cpu::avx2();
             spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
                 let row = (j - rect.y0) as usize * w;
                 let (a, b, k0) =

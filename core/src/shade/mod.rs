@@ -597,7 +597,7 @@ fn tint_opaque(dst: &mut [[f32; 4]], texels: &[[f32; 4]], color: Vec4) {
     let n = dst.len().min(texels.len());
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
+    if crate::cpu::avx2() {
         // SAFETY: the CPU has AVX2 (checked at run time).
         done = unsafe { tint_opaque_avx2(&mut dst[..n], &texels[..n], color) };
     }

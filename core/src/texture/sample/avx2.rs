@@ -23,7 +23,7 @@ use super::{
 /// Whether this CPU runs the kernels of this module.
 #[inline]
 pub(super) fn available() -> bool {
-    std::is_x86_feature_detected!("avx2")
+    crate::cpu::avx2()
 }
 
 /// Per level, as eight-lane tables for `_mm256_permutevar8x32`: levels 0–7 in `lo`, 8–15 in `hi`.
