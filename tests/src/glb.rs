@@ -256,6 +256,18 @@ pub fn s4_mesh_glb() -> Vec<u8> {
     write_glb(&m.positions, Some(&m.colors), Some(&m.normals), None, &m.indices, true)
 }
 
+/// Appends `bytes` to the BIN buffer `bin` of `doc` as a bufferView of their own (4-byte
+/// aligned), updating the buffer's length; the view's index.
+pub fn push_view(doc: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let views = doc["bufferViews"].as_array_mut().expect("a bufferViews array");
+    views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+    let index = views.len() - 1;
+    bin.extend_from_slice(bytes);
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    index
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,7 @@
 use serde_json::{Value, json};
 use tessel_core::output::encode::{self, Encoding8};
 use tessel_core::{Assets, Cancel, Limits};
-use tessel_tests::glb::{mesh_document, pack_glb};
+use tessel_tests::glb::{mesh_document, pack_glb, push_view};
 
 const SIZE: u32 = 96;
 
@@ -107,17 +107,6 @@ fn a_scene_object_with_a_negative_scale_shows_and_lights_the_same_faces_mirrored
         let d = differing(&mirrored, &plain);
         assert!(d <= SIZE as usize / 2, "cull {cull}: {d} pixels differ");
     }
-}
-
-/// Appends `bytes` to the BIN buffer as a bufferView of their own; its index.
-fn push_view(doc: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
-    bin.resize(bin.len().next_multiple_of(4), 0);
-    let views = doc["bufferViews"].as_array_mut().unwrap();
-    views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
-    let index = views.len() - 1;
-    bin.extend_from_slice(bytes);
-    doc["buffers"][0]["byteLength"] = json!(bin.len());
-    index
 }
 
 /// A 4×4 PNG of 16 different colours.

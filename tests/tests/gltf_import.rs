@@ -14,7 +14,7 @@ use tessel_core::decode::gltf::{
 use tessel_core::error::DecodeErrorKind;
 use tessel_core::scene::{Filter, Wrap};
 use tessel_core::{Assets, Error, Limits};
-use tessel_tests::glb::{base64, embed_buffer, mesh_document, pack_glb, s4_mesh_glb, write_glb};
+use tessel_tests::glb::{base64, embed_buffer, mesh_document, pack_glb, push_view, s4_mesh_glb, write_glb};
 
 const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures");
 
@@ -426,18 +426,6 @@ fn unbase64(text: &str) -> Vec<u8> {
         }
     }
     out
-}
-
-/// Appends `bytes` to `bin` at a 4-byte boundary as a new bufferView of buffer 0 (whose
-/// byteLength follows), and gives the view's index.
-fn push_view(doc: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
-    bin.resize(bin.len().next_multiple_of(4), 0);
-    let views = doc["bufferViews"].as_array_mut().unwrap();
-    views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
-    let index = views.len() - 1;
-    bin.extend_from_slice(bytes);
-    doc["buffers"][0]["byteLength"] = json!(bin.len());
-    index
 }
 
 /// The writer's triangle with TEXCOORD_0, its material 0 textured: `baseColorTexture` 0 →

@@ -209,18 +209,11 @@ impl Importer<'_> {
         if !base_color.is_finite() {
             return Err(self.malformed(format!("material {index}'s baseColorFactor is not finite")));
         }
-        let base_color_texture = match &pbr.base_color_texture {
-            Some(info) => self.texture_ref(
-                &format!("{pointer}/pbrMetallicRoughness/baseColorTexture"),
-                info.index.value(),
-                info.tex_coord,
-                info.extensions.as_ref().map(|e| &e.others),
-                1.0,
-                Usage::Color,
-                uses,
-            )?,
-            None => None,
-        };
+        let base_color_texture = self.colour_ref(
+            &format!("{pointer}/pbrMetallicRoughness/baseColorTexture"),
+            pbr.base_color_texture.as_ref(),
+            uses,
+        )?;
         let normal_texture = match &m.normal_texture {
             Some(normal) => {
                 if !normal.scale.is_finite() {
@@ -274,18 +267,8 @@ impl Importer<'_> {
         if !emissive.is_finite() {
             return Err(self.malformed(format!("{pointer}/emissiveFactor is not finite")));
         }
-        let emissive_texture = match &m.emissive_texture {
-            Some(info) => self.texture_ref(
-                &format!("{pointer}/emissiveTexture"),
-                info.index.value(),
-                info.tex_coord,
-                info.extensions.as_ref().map(|e| &e.others),
-                1.0,
-                Usage::Color,
-                uses,
-            )?,
-            None => None,
-        };
+        let emissive_texture =
+            self.colour_ref(&format!("{pointer}/emissiveTexture"), m.emissive_texture.as_ref(), uses)?;
         Ok(GltfMaterial {
             base_color,
             base_color_texture,
@@ -297,6 +280,19 @@ impl Importer<'_> {
             double_sided: m.double_sided,
             name: m.name.clone(),
         })
+    }
+
+    /// A colour texture reference (`baseColorTexture`, `emissiveTexture`) at `pointer`, if the
+    /// material has one.
+    fn colour_ref(
+        &self,
+        pointer: &str,
+        info: Option<&json::texture::Info>,
+        uses: &mut ImageUses,
+    ) -> Result<Option<GltfTextureRef>> {
+        let Some(info) = info else { return Ok(None) };
+        let extensions = info.extensions.as_ref().map(|e| &e.others);
+        self.texture_ref(pointer, info.index.value(), info.tex_coord, extensions, 1.0, Usage::Color, uses)
     }
 
     /// The reference at `pointer` (a texture info object) to texture `texture`, read with
