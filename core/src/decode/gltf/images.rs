@@ -13,7 +13,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use ::image::{ImageFormat, ImageReader};
 
-use super::{Importer, UriOwner, is_data_uri, resolve_uri, show_uri, unsupported};
+use super::uris::{UriOwner, is_data_uri, resolve_uri, show_uri};
+use super::{Importer, unsupported};
 use crate::assets::Assets;
 use crate::decode::image::{BYTES_PER_TEXEL, Format, check_size, decode_image, sniff};
 use crate::error::{Error, Result};
