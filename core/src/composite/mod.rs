@@ -14,6 +14,8 @@
 //! | clear | 0 | 0 |
 //! | set | 1 | 0 |
 
+use glam::Vec4;
+
 use crate::image::RgbaImage;
 
 /// A Porter-Duff operator.
@@ -63,5 +65,16 @@ impl Operator {
         for (d, &s) in g.pixels.iter_mut().zip(&f.pixels) {
             *d = self.pixel(s, *d);
         }
+    }
+}
+
+/// [`Operator::Over`]`.pixel(c, bg)` (F = 1, G = 1 − α_c) for every sample of `row`, as one vector
+/// expression (`1·c` is `c`, so the values are the same).
+#[inline]
+pub fn over_row(row: &mut [[f32; 4]], bg: [f32; 4]) {
+    let bg = Vec4::from_array(bg);
+    for c in row {
+        let f = Vec4::from_array(*c);
+        *c = (f + bg * (1.0 - f.w)).to_array();
     }
 }

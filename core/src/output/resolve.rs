@@ -69,7 +69,7 @@ pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
     for row in 0..h {
         let d = row * dst.stride + dst.x0;
         if let Some(bg) = dst.over {
-            crate::shade::over_row(&mut dst.color[d..d + w], bg);
+            crate::composite::over_row(&mut dst.color[d..d + w], bg);
         }
         if let Some(dd) = dst.depth.as_deref_mut() {
             dd[d..d + w].copy_from_slice(&depth[row * w..(row + 1) * w]);

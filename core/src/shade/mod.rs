@@ -13,6 +13,7 @@ pub mod light;
 
 use glam::{Affine2, Mat3, Mat4, Vec2, Vec3, Vec4};
 
+use crate::composite::over_row;
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
 use crate::texture::{Lookups, Sampler, Texture};
@@ -121,17 +122,6 @@ pub struct TileOut<'a> {
     /// Composite every sample over this premultiplied colour as its row is finished (while
     /// the row is in cache), rather than store the bare surface.
     pub over: Option<[f32; 4]>,
-}
-
-/// `Operator::Over.pixel(c, bg)` (F = 1, G = 1 − α_c) for every sample of `row`, as one vector
-/// expression (`1·c` is `c`, so the values are the same).
-#[inline]
-pub fn over_row(row: &mut [[f32; 4]], bg: [f32; 4]) {
-    let bg = Vec4::from_array(bg);
-    for c in row {
-        let f = Vec4::from_array(*c);
-        *c = (f + bg * (1.0 - f.w)).to_array();
-    }
 }
 
 /// Reusable per-worker memory of [`ShadeContext::shade_tile`].
