@@ -487,12 +487,13 @@ impl<'a> ShadeContext<'a> {
     ) -> [f32; 4] {
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
-        let emitted = match m.emissive_texture {
-            Some(e) if m.emissive != Vec3::ZERO && !m.unlit => {
-                let g = setup.weights_with_derivatives(self.mode, x, y, step);
-                self.lookup(s.mesh, idx, &g, step, e)
-                    .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate())
-            }
+        // An emission map is looked up at the sample's footprint, computed once for both maps.
+        let emission_map = m.emissive_texture.filter(|_| m.emissive != Vec3::ZERO && !m.unlit);
+        let footprint = emission_map.map(|_| setup.weights_with_derivatives(self.mode, x, y, step));
+        let emitted = match (emission_map, &footprint) {
+            (Some(e), Some(g)) => self
+                .lookup(s.mesh, idx, g, step, e)
+                .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate()),
             _ => m.emissive,
         };
         let Some(t) = m.texture else { return self.finish(s, idx, setup, [x, y], base, None, emitted) };
@@ -505,7 +506,7 @@ impl<'a> ShadeContext<'a> {
         }
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
-        let g = setup.weights_with_derivatives(self.mode, x, y, step);
+        let g = footprint.unwrap_or_else(|| setup.weights_with_derivatives(self.mode, x, y, step));
         if let Some(texel) = self.lookup(s.mesh, idx, &g, step, t) {
             base *= Vec4::from_array(texel);
         }
