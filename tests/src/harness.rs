@@ -13,7 +13,7 @@ use tessel_core::Cancel;
 use tessel_core::geometry::{Mesh, camera};
 use tessel_core::image::RgbaImage;
 use tessel_core::output::encode::Encoding8;
-use tessel_core::passes::{Drawable, Frame, LayerPlan, Prepared};
+use tessel_core::passes::{Compose, Drawable, FaceCulling, Frame, PassGraph, Prepared, View, Writes};
 use tessel_core::raster::{self, Cull, Draw, RasterStats, Viewport, bin, tile, vertex};
 use tessel_core::shade::interp::Mode;
 use tessel_core::shade::{AlphaMode, SurfaceMaterial};
@@ -263,14 +263,23 @@ pub fn drawable(o: Object, pointer: &str) -> Drawable {
 /// no lights, no ambient.
 pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Object>) -> Prepared {
     let n = objects.len();
-    Prepared {
+    let camera = View {
+        view_proj: cam.view_proj,
+        eye: cam.eye.as_vec3(),
         width: cam.width,
         height: cam.height,
         samples_per_axis,
-        encoding: Encoding8::Linear,
-        view_proj: cam.view_proj,
-        eye: cam.eye.as_vec3(),
         mode,
+        culling: FaceCulling::AsDrawn,
+        objects: (0..n).collect(),
+        writes: Writes::ColorDepth,
+    };
+    let layers = vec![("main".into(), camera.clone())];
+    Prepared {
+        width: cam.width,
+        height: cam.height,
+        encoding: Encoding8::Linear,
+        camera,
         background: [0.0; 4],
         ambient: Vec3::ZERO,
         lights: Vec::new(),
@@ -279,10 +288,9 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
             .enumerate()
             .map(|(k, o)| drawable(o, &format!("/objects/{k}")))
             .collect(),
-        layers: vec![LayerPlan { name: "main".into(), objects: (0..n).collect() }],
+        graph: PassGraph::layers(layers, Compose::Stack).expect("one layer and its composite"),
         maps: Vec::new(),
         map_names: Vec::new(),
-        composite: None,
         targets: Default::default(),
         warnings: Vec::new(),
     }

@@ -13,7 +13,7 @@ use glam::{Mat4, Vec3, Vec4};
 use tessel_core::assets::Assets;
 use tessel_core::limits::Limits;
 use tessel_core::output::encode;
-use tessel_core::passes::{Frame, LayerPlan, Prepared};
+use tessel_core::passes::{Frame, LayerPlan, PassKind, Prepared};
 use tessel_core::raster::Cull;
 use tessel_core::scene;
 use tessel_tests::harness::{self, Object, hash01};
@@ -104,9 +104,14 @@ fn scene() -> Prepared {
     let first = p.objects.len();
     p.objects.push(harness::drawable(zfight(), "/custom/zfight"));
     p.objects.push(harness::drawable(near_crossers(), "/custom/near"));
-    p.layers[0].objects.push(first);
-    p.layers.push(LayerPlan { name: "front".into(), objects: vec![first + 1] });
-    p
+    let mut main = p.graph.layer_passes()[0].clone();
+    let PassKind::View(view) = &mut main.kind else { panic!("a layer is a view") };
+    view.objects.push(first);
+    let layers = vec![
+        LayerPlan { name: main.name.clone(), objects: view.objects.clone() },
+        LayerPlan { name: "front".into(), objects: vec![first + 1] },
+    ];
+    p.with_layers(layers).expect("layers of existing drawables")
 }
 
 fn bits(px: &[[f32; 4]]) -> Vec<u32> {

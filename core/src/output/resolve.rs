@@ -77,8 +77,32 @@ pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
     }
 }
 
+/// The depth of a tile of `sw × sh` samples with `s × s` per pixel, nearest sample per pixel,
+/// into rows of `dst` (`stride` pixels apart) from column `x0` (a pass that writes depth alone).
+pub fn depth(depth: &[f32], sw: u32, sh: u32, s: u32, dst: &mut [f32], stride: usize, x0: usize) {
+    let (pw, ph, s, sw) = ((sw / s) as usize, (sh / s) as usize, s as usize, sw as usize);
+    for py in 0..ph {
+        for px in 0..pw {
+            let mut d = 1.0f32;
+            for j in 0..s {
+                let row = (py * s + j) * sw + px * s;
+                d = depth[row..row + s].iter().fold(d, |d, &x| d.min(x));
+            }
+            dst[py * stride + x0 + px] = d;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn depth_alone_keeps_the_nearest_sample_per_pixel() {
+        let samples = [0.5, 1.0, 0.7, 0.9, 0.25, 1.0, 1.0, 1.0];
+        let mut d = vec![9.0; 3];
+        super::depth(&samples, 4, 2, 2, &mut d, 3, 1);
+        assert_eq!(d, vec![9.0, 0.25, 0.7]);
+    }
+
     #[test]
     fn half_covered_pixel_has_half_alpha() {
         let s = [[1.0, 1.0, 1.0, 1.0], [0.0; 4], [1.0, 1.0, 1.0, 1.0], [0.0; 4]];

@@ -1,4 +1,5 @@
-//! The layer pass: one layer's objects to premultiplied colour and depth.
+//! The view pass: one [`View`]'s objects to premultiplied colour and depth (a layer), or to
+//! depth alone (a map that later passes sample).
 //!
 //! Vertex stage (object → clip space → fixed-point window space, in parallel per mesh), then
 //! [`crate::raster::rasterize`] with a per-tile closure that shades the tile's samples
@@ -7,19 +8,20 @@
 
 use glam::Vec4;
 
-use super::frame::LayerImage;
-use super::prepare::{LayerPlan, Prepared};
+use super::prepare::Prepared;
+use super::view::{FaceCulling, View, Writes};
 use crate::cancel::Cancel;
 use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
 use crate::output::resolve::{self, Dest, box_filter};
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
-use crate::shade::{ShadeContext, Surface, TileOut};
+use crate::shade::{Maps, ShadeContext, Surface, TileOut};
+use crate::texture::{Level, Texture};
 
 /// Tile side in samples, before rounding to whole pixels.
 const TILE_SAMPLES: u32 = 64;
 
-/// How a layer pass stores its result.
+/// How a view pass that writes a layer stores it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LayerTarget {
     /// Composite the layer over this premultiplied colour as it is written (a one-layer frame
@@ -29,20 +31,30 @@ pub struct LayerTarget {
     pub depth: bool,
 }
 
-/// Renders `plan`'s objects.
-pub fn render_layer(
+/// What a view pass wrote.
+#[derive(Debug)]
+pub enum ViewImage {
+    /// Colour and depth ([`Writes::ColorDepth`]).
+    Layer(RgbaImage, DepthImage),
+    /// Depth as a one-level map ([`Writes::DepthMap`]).
+    Map(Box<Texture>),
+}
+
+/// Renders `view`'s objects, sampling `maps`.
+pub fn render_view(
     p: &Prepared,
-    plan: &LayerPlan,
+    view: &View,
+    maps: Maps<'_>,
     target: LayerTarget,
     cancel: &Cancel,
-) -> Result<(LayerImage, RasterStats)> {
-    let s = p.samples_per_axis;
-    let grid = Viewport { width: p.width * s, height: p.height * s };
-    let objects: Vec<_> = plan.objects.iter().map(|&o| &p.objects[o]).collect();
+) -> Result<(ViewImage, RasterStats)> {
+    let s = view.samples_per_axis;
+    let grid = Viewport { width: view.width * s, height: view.height * s };
+    let objects: Vec<_> = view.objects.iter().map(|&o| &p.objects[o]).collect();
     let (clips, screens): (Vec<Vec<Vec4>>, Vec<_>) = objects
         .iter()
         .map(|o| {
-            let mvp = (p.view_proj * o.model.as_dmat4()).as_mat4();
+            let mvp = (view.view_proj * o.model.as_dmat4()).as_mat4();
             vertex::transform_and_project(&o.mesh.positions, mvp, grid)
         })
         .unzip();
@@ -54,7 +66,11 @@ pub fn render_layer(
             clip: &clips[k],
             screen: &screens[k],
             indices: &o.mesh.indices,
-            cull: o.cull,
+            cull: match view.culling {
+                FaceCulling::AsDrawn => o.cull,
+                FaceCulling::All(c) if o.mirrored => c.mirrored(),
+                FaceCulling::All(c) => c,
+            },
             first_id,
         });
         surfaces.push(Surface {
@@ -72,27 +88,34 @@ pub fn render_layer(
         surfaces: &surfaces,
         lights: &p.lights,
         ambient: p.ambient,
-        eye: p.eye,
-        mode: p.mode,
+        eye: view.eye,
+        mode: view.mode,
         grid,
-        maps: &p.maps,
+        maps,
     };
     let tile = (TILE_SAMPLES / s).max(1) * s;
-    let (w, h) = (p.width as usize, p.height as usize);
+    let (w, h) = (view.width as usize, view.height as usize);
+    let shaded = view.writes == Writes::ColorDepth;
+    let keep_depth = target.depth || !shaded;
     // The last frame's buffers where it handed them back: every element is written below.
-    let mut color = p.targets.color(w * h);
-    let mut depth = if target.depth { p.targets.depth(w * h) } else { Vec::new() };
+    let mut color = if shaded { p.targets.color(w * h) } else { Vec::new() };
+    let mut depth = if keep_depth { p.targets.depth(w * h) } else { Vec::new() };
     // Each band of tiles owns its rows of the layer's colour and depth.
     let band_px = (tile / s) as usize * w;
-    let band_count = color.len().div_ceil(band_px);
-    let depth_bands: Vec<&mut [f32]> = if target.depth {
+    let band_count = (w * h).div_ceil(band_px);
+    let depth_bands: Vec<&mut [f32]> = if keep_depth {
         depth.chunks_mut(band_px).collect()
     } else {
         (0..band_count).map(|_| <&mut [f32]>::default()).collect()
     };
+    let color_bands: Vec<&mut [[f32; 4]]> = if shaded {
+        color.chunks_mut(band_px).collect()
+    } else {
+        (0..band_count).map(|_| <&mut [[f32; 4]]>::default()).collect()
+    };
     let mut scratch = p.targets.bands(band_count);
-    let bands: Vec<_> = color
-        .chunks_mut(band_px)
+    let bands: Vec<_> = color_bands
+        .into_iter()
         .zip(depth_bands)
         .zip(scratch.iter_mut())
         .map(|((c, d), b)| (&mut b.tile, (c, d, &mut b.shade, &mut b.samples)))
@@ -100,6 +123,10 @@ pub fn render_layer(
     let stats =
         raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
             let x0 = (vis.rect.x0 / s) as usize;
+            if !shaded {
+                resolve::depth(vis.depth, vis.rect.w, vis.rect.h, s, band_d, w, x0);
+                return;
+            }
             if s == 1 {
                 // One sample per pixel: shaded (and composited) where the pixels go, no tile
                 // buffer and no copy.
@@ -119,7 +146,15 @@ pub fn render_layer(
         });
     p.targets.give_bands(scratch);
     let stats = stats?;
-    let color = RgbaImage { width: p.width, height: p.height, pixels: color };
-    let depth = DepthImage { width: p.width, height: p.height, depth };
-    Ok((LayerImage { name: plan.name.clone(), color, depth }, stats))
+    let (width, height) = (view.width, view.height);
+    if !shaded {
+        // Every channel the depth, alpha 1, in a kept colour buffer (every texel written).
+        let mut texels = p.targets.color(w * h);
+        texels.iter_mut().zip(&depth).for_each(|(t, &d)| *t = [d, d, d, 1.0]);
+        p.targets.give_depth(depth);
+        return Ok((ViewImage::Map(Box::new(Texture::from_level(Level { width, height, texels }))), stats));
+    }
+    let color = RgbaImage { width, height, pixels: color };
+    let depth = DepthImage { width, height, depth };
+    Ok((ViewImage::Layer(color, depth), stats))
 }

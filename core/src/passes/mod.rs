@@ -1,23 +1,31 @@
 //! # Passes: what a scene needs, and nothing more
 //!
 //! [`prepare`] turns a validated scene and its assets into a [`Prepared`] render: meshes built
-//! or imported (each glTF decoded once), materials and lights resolved, layers planned. That is
-//! the untimed setup of a benchmark. [`render`] then runs the passes a frame needs:
+//! or imported (each glTF decoded once), materials and lights resolved, and the frame planned
+//! as a [`PassGraph`]. That is the untimed setup of a benchmark. [`render`] then runs the graph,
+//! stage by stage ([`graph`]):
 //!
-//! - one [`layer`] pass per layer (vertex stage, raster, shade, resolve), in layer order;
-//! - the composite of the layers over the background.
+//! - one [`layer`] pass per layer, rendering the camera's [`View`] of the layer's objects
+//!   (vertex stage, raster, shade, resolve), the layers in parallel;
+//! - the [`composite`] of the layers over the background.
 //!
-//! Passes that later work adds (shadow maps, dynamic cube maps) are further entries of the
-//! same plan, run before the passes that read them; each reports its own timing.
+//! A pass that writes a map (a shadow map, a face of a cube map: [`view::Writes::DepthMap`])
+//! runs in an earlier stage than the passes that sample it; what it writes lives for the frame
+//! ([`crate::shade::Maps`]) and its memory is kept for the next ([`targets`]). Each pass is
+//! timed on its own.
 
 pub mod composite;
 pub mod frame;
+pub mod graph;
 pub mod layer;
 pub mod prepare;
 pub mod targets;
+pub mod view;
 
 pub use frame::{Frame, FrameStats, LayerImage, PassTiming};
+pub use graph::{Compose, Pass, PassGraph, PassKind, Target, TargetId, TargetKind};
 pub use prepare::{Drawable, LayerPlan, Prepared, prepare, prepare_with};
+pub use view::{FaceCulling, View, Writes};
 
 use std::time::Instant;
 
@@ -25,8 +33,12 @@ use rayon::prelude::*;
 
 use crate::cancel::Cancel;
 use crate::composite::Operator;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::image::RgbaImage;
+use crate::raster::RasterStats;
+use crate::shade::Maps;
+use crate::texture::Texture;
+use layer::{LayerTarget, ViewImage};
 
 /// What a render keeps besides the final image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,42 +60,96 @@ pub fn render(p: &Prepared, cancel: &Cancel) -> Result<Frame> {
 }
 
 /// Renders one frame of a prepared scene, keeping what `outputs` asks for.
+///
+/// Runs [`Prepared::graph`] stage by stage: the view passes of a stage in parallel (each
+/// deterministic, so the frame is too), then its composite, each pass timed on its own.
 pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Frame> {
     cancel.check()?;
-    let mut passes = Vec::new();
-    let mut layers = Vec::with_capacity(p.layers.len());
+    let graph = &p.graph;
     let mut stats = FrameStats {
         width: p.width,
         height: p.height,
         threads: rayon::current_num_threads() as u32,
         ..Default::default()
     };
-    // A lone layer that is not an output goes over the background as it is written.
-    let fused = !outputs.layers && p.layers.len() == 1 && p.composite.is_none();
-    let target = layer::LayerTarget { over: fused.then_some(p.background), depth: outputs.layers };
-    // Layers do not depend on each other: they render in parallel (each deterministic, so the
-    // frame is too), each pass timed on its own.
-    let rendered: Vec<_> = p
-        .layers
-        .par_iter()
-        .map(|plan| {
+    let mut passes = Vec::with_capacity(graph.passes().len());
+    let mut layers: Vec<Option<LayerImage>> = (0..graph.targets().len()).map(|_| None).collect();
+    let mut frame_maps: Vec<Option<Texture>> = (0..graph.map_slots()).map(|_| None).collect();
+    // A lone layer that is not an output goes over the background as it is written, and the
+    // composite takes it as it is.
+    let fused = match graph.composite() {
+        Some((c, Compose::Stack)) if !outputs.layers && c.reads.len() == 1 => Some(c.reads[0]),
+        _ => None,
+    };
+    let mut image = None;
+    for stage in graph.stages() {
+        let views: Vec<usize> =
+            stage.iter().copied().filter(|&k| matches!(graph.passes()[k].kind, PassKind::View(_))).collect();
+        let maps = Maps::new(&p.maps, &frame_maps);
+        let rendered: Vec<Result<(ViewImage, RasterStats, PassTiming)>> = views
+            .par_iter()
+            .map(|&k| {
+                let pass = &graph.passes()[k];
+                let PassKind::View(view) = &pass.kind else { unreachable!("filtered to views") };
+                let t = Instant::now();
+                let over = (fused == Some(pass.writes)).then_some(p.background);
+                let target = LayerTarget { over, depth: outputs.layers };
+                let (image, rs) = layer::render_view(p, view, maps, target, cancel)?;
+                Ok((image, rs, PassTiming::since(pass.name.clone(), t)))
+            })
+            .collect();
+        for (&k, r) in views.iter().zip(rendered) {
+            let (out, rs, timing) = r?;
+            passes.push(timing);
+            stats.triangles_in += rs.triangles_in;
+            stats.triangles_rasterized += rs.triangles_rasterized;
+            stats.triangles_clipped += rs.triangles_clipped;
+            let pass = &graph.passes()[k];
+            match (out, graph.target(pass.writes).kind) {
+                (ViewImage::Layer(color, depth), TargetKind::Layer) => {
+                    let name = graph.target(pass.writes).name.clone();
+                    layers[pass.writes.0 as usize] = Some(LayerImage { name, color, depth });
+                }
+                (ViewImage::Map(texture), TargetKind::Map { slot }) => {
+                    frame_maps[slot as usize] = Some(*texture)
+                }
+                _ => return Err(Error::Internal(format!("pass `{}` wrote the wrong kind", pass.name))),
+            }
+        }
+        cancel.check()?;
+        for &k in stage {
+            let pass = &graph.passes()[k];
+            let PassKind::Composite(compose) = &pass.kind else { continue };
+            stats.mip_levels_built = p.maps.iter().map(|m| m.levels_built() as u64).sum();
             let t = Instant::now();
-            let r = layer::render_layer(p, plan, target, cancel);
-            r.map(|(image, rs)| (image, rs, PassTiming::since(plan.name.clone(), t)))
-        })
-        .collect();
-    for r in rendered {
-        let (image, rs, timing) = r?;
-        passes.push(timing);
-        stats.triangles_in += rs.triangles_in;
-        stats.triangles_rasterized += rs.triangles_rasterized;
-        stats.triangles_clipped += rs.triangles_clipped;
-        layers.push(image);
+            let read: Vec<LayerImage> =
+                pass.reads.iter().filter_map(|t| layers[t.0 as usize].take()).collect();
+            let (composited, kept) = composite_pass(p, compose, read, outputs, fused.is_some());
+            passes.push(PassTiming::since(pass.name.clone(), t));
+            if pass.writes == graph.output() {
+                image = Some((composited, kept));
+            }
+        }
     }
-    cancel.check()?;
-    stats.mip_levels_built = p.maps.iter().map(|m| m.levels_built() as u64).sum();
-    let t = Instant::now();
-    if let Some(plan) = &p.composite {
+    // The frame's maps are not outputs: the next frame renders into their memory.
+    for m in frame_maps.into_iter().flatten() {
+        m.levels.into_iter().for_each(|l| p.targets.give_color(l.texels));
+    }
+    let (image, layers) = image.ok_or_else(|| Error::Internal("no pass wrote the frame's image".into()))?;
+    Ok(Frame { image, layers, passes, stats })
+}
+
+/// The composite pass: `layers` (in the order the pass reads them) combined as `compose` says,
+/// over the background; gives the image and the layers to keep as outputs (the others handed
+/// back to [`Prepared::targets`], or composited in place).
+fn composite_pass(
+    p: &Prepared,
+    compose: &Compose,
+    mut layers: Vec<LayerImage>,
+    outputs: Outputs,
+    fused: bool,
+) -> (RgbaImage, Vec<LayerImage>) {
+    if let Compose::Expression(plan) = compose {
         let colours: Vec<&RgbaImage> = layers.iter().map(|l| &l.color).collect();
         let w = p.width as usize;
         // Every pixel is written: a kept buffer needs no clearing.
@@ -94,13 +160,12 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
                 *c = Operator::Over.pixel(plan.pixel(&colours, x as u32, y as u32, k), p.background);
             }
         });
-        passes.push(PassTiming::since("composite".into(), t));
         let image = RgbaImage { width: p.width, height: p.height, pixels };
         if !outputs.layers {
             // Not an output: the next frame renders its layers into them.
             layers.drain(..).for_each(|l| p.targets.give_layer(l));
         }
-        return Ok(Frame { image, layers, passes, stats });
+        return (image, layers);
     }
     // Layers stack in the order listed: the first at the bottom, each next one over it;
     // the stack goes over the background.
@@ -108,9 +173,14 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         let c = Operator::Over.pixel(bottom, p.background);
         rest.iter().fold(c, |below, l| Operator::Over.pixel(l.color.pixels[k], below))
     };
-    let image = if fused {
-        layers.pop().expect("one layer").color
-    } else if outputs.layers {
+    if fused && let Some(l) = layers.pop() {
+        return (l.color, layers);
+    }
+    if layers.is_empty() {
+        let pixels = vec![p.background; p.width as usize * p.height as usize];
+        return (RgbaImage { width: p.width, height: p.height, pixels }, layers);
+    }
+    if outputs.layers {
         let n = (p.width * p.height) as usize;
         let mut pixels = p.targets.color(n);
         pixels
@@ -118,20 +188,11 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
             .enumerate()
             .with_min_len(4096)
             .for_each(|(k, c)| *c = stack(k, layers[0].color.pixels[k], &layers[1..]));
-        RgbaImage { width: p.width, height: p.height, pixels }
-    } else {
-        // Composite in place, into the bottom layer's memory.
-        let mut rest = std::mem::take(&mut layers);
-        let mut bottom = rest.remove(0).color;
-        bottom
-            .pixels
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(4096)
-            .for_each(|(k, c)| *c = stack(k, *c, &rest));
-        rest.into_iter().for_each(|l| p.targets.give_layer(l));
-        bottom
-    };
-    passes.push(PassTiming::since("composite".into(), t));
-    Ok(Frame { image, layers, passes, stats })
+        return (RgbaImage { width: p.width, height: p.height, pixels }, layers);
+    }
+    // Composite in place, into the bottom layer's memory.
+    let mut bottom = layers.remove(0).color;
+    bottom.pixels.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, c)| *c = stack(k, *c, &layers));
+    layers.into_iter().for_each(|l| p.targets.give_layer(l));
+    (bottom, Vec::new())
 }

@@ -9,11 +9,13 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use glam::{DMat4, Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec3};
 
-use super::composite::{self, CompositePlan};
+use super::composite;
 use super::frame::Frame;
+use super::graph::{Compose, PassGraph};
 use super::targets::Targets;
+use super::view::{FaceCulling, View, Writes};
 use crate::assets::Assets;
 use crate::cancel::Cancel;
 use crate::decode::gltf::{self, AlphaMode, GltfMaterial, GltfTextureRef};
@@ -49,7 +51,7 @@ pub struct Drawable {
     pub pointer: String,
 }
 
-/// One layer: a name and the drawables in it, in scene order.
+/// One layer of the camera: a name and the drawables in it, in scene order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LayerPlan {
     /// Layer name.
@@ -65,16 +67,10 @@ pub struct Prepared {
     pub width: u32,
     /// Output height in pixels.
     pub height: u32,
-    /// Supersampling grid per axis (samples per pixel = its square).
-    pub samples_per_axis: u32,
     /// 8-bit output encoding.
     pub encoding: Encoding8,
-    /// World to clip (f64: object matrices are multiplied in before the cast to f32).
-    pub view_proj: DMat4,
-    /// Eye position.
-    pub eye: Vec3,
-    /// Interpolation of varyings.
-    pub mode: Mode,
+    /// The scene's camera, drawing every drawable (each layer's pass draws its own).
+    pub camera: View,
     /// Premultiplied background.
     pub background: [f32; 4],
     /// Ambient light.
@@ -83,15 +79,14 @@ pub struct Prepared {
     pub lights: Vec<Light>,
     /// Every drawable.
     pub objects: Vec<Drawable>,
-    /// Layers in stacking order (bottom first).
-    pub layers: Vec<LayerPlan>,
     /// Every map a material samples, decoded or generated once per (name, usage); a map read
     /// with a mip-mapped filter builds its chain on its first minified lookup.
     pub maps: Vec<Texture>,
     /// The name of each of [`Prepared::maps`].
     pub map_names: Vec<String>,
-    /// The scene's composite expression, resolved (else the layers stack with `over`).
-    pub composite: Option<CompositePlan>,
+    /// The frame's passes: today one per layer (bottom first), then the composite (the
+    /// scene's expression, else the layers stacked with `over`).
+    pub graph: PassGraph,
     /// Frame buffers handed back by [`Prepared::recycle`], for the next frame.
     pub targets: Targets,
     /// What the scene's models ask for that is ignored although it changes the picture, each
@@ -110,6 +105,25 @@ impl Prepared {
     pub fn recycle(&self, frame: Frame) {
         self.targets.give_color(frame.image.pixels);
         frame.layers.into_iter().for_each(|l| self.targets.give_layer(l));
+    }
+
+    /// The camera's layers stacked with `over` in this order (the first at the bottom), in
+    /// place of the frame's passes: for a test or a tool that draws prepared objects its own way.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] if a layer names a drawable that does not exist.
+    pub fn with_layers(mut self, layers: Vec<LayerPlan>) -> Result<Prepared> {
+        if layers.iter().flat_map(|l| &l.objects).any(|&o| o >= self.objects.len()) {
+            return Err(Error::Internal("a layer names a drawable that does not exist".into()));
+        }
+        let views = layers.into_iter().map(|l| (l.name, self.camera.with_objects(l.objects))).collect();
+        self.graph = PassGraph::layers(views, Compose::Stack)?;
+        Ok(self)
+    }
+
+    /// The names of the layers the frame renders, in the order the composite reads them.
+    pub fn layer_names(&self) -> Vec<&str> {
+        self.graph.layer_passes().iter().map(|p| p.name.as_str()).collect()
     }
 
     /// Triangles the scene draws.
@@ -396,36 +410,44 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     if layers.is_empty() && scene.composite.is_none() {
         layers.push(LayerPlan { name: "main".into(), objects: vec![] });
     }
-    let composite = match &scene.composite {
+    let compose = match &scene.composite {
         Some(root) => {
             let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
-            Some(composite::plan(root, &names, assets, limits, (img.width, img.height))?)
+            Compose::Expression(composite::plan(root, &names, assets, limits, (img.width, img.height))?)
         }
-        None => None,
+        None => Compose::Stack,
     };
-    Ok(Prepared {
+    let camera = View {
+        view_proj: proj * view,
+        eye: v3(cam.eye),
         width: img.width,
         height: img.height,
         samples_per_axis: (img.samples as f64).sqrt().round().max(1.0) as u32,
-        encoding: match img.encoding {
-            Encoding::Srgb => Encoding8::Srgb,
-            Encoding::Linear => Encoding8::Linear,
-        },
-        view_proj: proj * view,
-        eye: v3(cam.eye),
         mode: match scene.interpolation {
             Interpolation::Perspective => Mode::Perspective,
             Interpolation::Affine => Mode::Affine,
             Interpolation::Flat => Mode::Flat,
         },
+        culling: FaceCulling::AsDrawn,
+        objects: (0..objects.len()).collect(),
+        writes: Writes::ColorDepth,
+    };
+    let views = layers.into_iter().map(|l| (l.name, camera.with_objects(l.objects))).collect();
+    Ok(Prepared {
+        width: img.width,
+        height: img.height,
+        encoding: match img.encoding {
+            Encoding::Srgb => Encoding8::Srgb,
+            Encoding::Linear => Encoding8::Linear,
+        },
+        camera,
         background: scene.background,
         ambient: v3(scene.ambient),
         lights,
         objects,
-        layers,
+        graph: PassGraph::layers(views, compose)?,
         maps: maps.maps,
         map_names: maps.names,
-        composite,
         targets: Targets::default(),
         warnings,
     })

@@ -10,13 +10,16 @@
 
 pub mod interp;
 pub mod light;
+pub mod maps;
+
+pub use maps::Maps;
 
 use glam::{Affine2, Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::composite::over_row;
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, Viewport, VisTile};
-use crate::texture::{Lookups, Sampler, Texture};
+use crate::texture::{Lookups, Sampler};
 use interp::{Mode, Plane2, PlaneRow, RowWeights, TriSetup};
 use light::{Light, SurfaceParams, blinn_phong};
 
@@ -61,7 +64,7 @@ pub enum AlphaMode {
 /// A map bound to a material: which of the pass's maps, read how.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TextureBinding {
-    /// Index into [`ShadeContext::maps`].
+    /// Index into [`ShadeContext::maps`] (the scene's maps, then the frame's).
     pub map: u32,
     /// Filter, wrap and anisotropy.
     pub sampler: Sampler,
@@ -107,8 +110,8 @@ pub struct ShadeContext<'a> {
     pub mode: Mode,
     /// The sample grid.
     pub grid: Viewport,
-    /// The decoded maps that materials' [`TextureBinding`]s index.
-    pub maps: &'a [Texture],
+    /// The maps that materials' [`TextureBinding`]s index: the scene's, then the frame's.
+    pub maps: Maps<'a>,
 }
 
 /// Where [`ShadeContext::shade_tile`] writes a tile: sample `(i, j)` at `buf[j · stride + i]`
@@ -340,7 +343,7 @@ impl<'a> ShadeContext<'a> {
                     let batch = match (surface.material.texture, plane) {
                         // An emission map needs its own lookup: the general path.
                         (Some(t), Some(plane)) if len > 1 && surface.material.emissive_texture.is_none() => {
-                            self.maps.get(t.map as usize).map(|map| (t, map, plane))
+                            self.maps.get(t.map).map(|map| (t, map, plane))
                         }
                         _ => None,
                     };
@@ -498,7 +501,7 @@ impl<'a> ShadeContext<'a> {
         };
         let Some(t) = m.texture else { return self.finish(s, idx, setup, [x, y], base, None, emitted) };
         if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
-            if let Some(map) = self.maps.get(t.map as usize) {
+            if let Some(map) = self.maps.get(t.map) {
                 let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
@@ -535,7 +538,7 @@ impl<'a> ShadeContext<'a> {
             (uv, duv_dx, duv_dy) =
                 (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
         }
-        Some(self.maps.get(t.map as usize)?.sample(&t.sampler, uv, duv_dx, duv_dy))
+        Some(self.maps.get(t.map)?.sample(&t.sampler, uv, duv_dx, duv_dy))
     }
 
     /// The rest of a sample once its base colour (material × texture) is known: vertex colour,
