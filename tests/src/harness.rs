@@ -16,7 +16,7 @@ use tessel_core::output::encode::Encoding8;
 use tessel_core::passes::{Compose, Drawable, FaceCulling, Frame, PassGraph, Prepared, View, Writes};
 use tessel_core::raster::{self, Cull, Draw, RasterStats, Viewport, bin, tile, vertex};
 use tessel_core::shade::interp::Mode;
-use tessel_core::shade::{AlphaMode, SurfaceMaterial};
+use tessel_core::shade::{AlphaMode, MaterialMaps, Program, SurfaceMaterial};
 
 // ---------------------------------------------------------------------------------------------
 // Camera and ray casting
@@ -201,10 +201,9 @@ pub fn unlit() -> SurfaceMaterial {
         specular: 0.0,
         shininess: 1.0,
         unlit: true,
-        texture: None,
         emissive: Vec3::ZERO,
-        emissive_texture: None,
         alpha_mode: AlphaMode::Blend,
+        maps: MaterialMaps::default(),
     }
 }
 
@@ -216,10 +215,9 @@ pub fn lit(color: Vec3, specular: f32, shininess: f32) -> SurfaceMaterial {
         specular,
         shininess,
         unlit: false,
-        texture: None,
         emissive: Vec3::ZERO,
-        emissive_texture: None,
         alpha_mode: AlphaMode::Blend,
+        maps: MaterialMaps::default(),
     }
 }
 
@@ -247,6 +245,7 @@ impl Object {
 pub fn drawable(o: Object, pointer: &str) -> Drawable {
     let normal_matrix = Mat3::from_mat4(o.model).inverse().transpose();
     Drawable {
+        program: Program::of(&o.material, &o.mesh),
         mesh: Arc::new(o.mesh),
         model: o.model,
         normal_matrix,

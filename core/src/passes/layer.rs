@@ -79,6 +79,7 @@ pub fn render_view(
             model: o.model,
             normal_matrix: o.normal_matrix,
             material: o.material,
+            program: o.program,
             mirrored: o.mirrored,
             first_id,
         });

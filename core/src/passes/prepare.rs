@@ -28,7 +28,7 @@ use crate::raster::Cull;
 use crate::scene::{self, Encoding, Interpolation, Light as SceneLight, MeshSource, Scene};
 use crate::shade::interp::Mode;
 use crate::shade::light::Light;
-use crate::shade::{SurfaceMaterial, TextureBinding};
+use crate::shade::{MaterialMaps, Program, SurfaceMaterial, TextureBinding};
 use crate::texture::{Sampler, Texture, Usage, procedural};
 
 /// One mesh to draw, placed and with its material.
@@ -42,6 +42,8 @@ pub struct Drawable {
     pub normal_matrix: Mat3,
     /// Shading parameters.
     pub material: SurfaceMaterial,
+    /// What its samples compute, from its material and mesh ([`Program::of`]).
+    pub program: Program,
     /// Face culling, in screen space: already swapped for a mirrored model.
     pub cull: Cull,
     /// Whether the model matrix mirrors (negative determinant): the mesh's front faces, counter-
@@ -363,7 +365,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
                         let base = scene::Material { unlit: gm.unlit, ..Default::default() };
                         let c = if gm.double_sided { Cull::None } else { Cull::Back };
                         let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_texture);
-                        (m.emissive, m.emissive_texture) = (gm.emissive, *emissive_texture);
+                        (m.emissive, m.maps.emission) = (gm.emissive, *emissive_texture);
                         m.alpha_mode = match gm.alpha_mode {
                             AlphaMode::Opaque => crate::shade::AlphaMode::Opaque,
                             AlphaMode::Mask(cutoff) => crate::shade::AlphaMode::Mask(cutoff),
@@ -393,6 +395,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
             let cull = if mirrored { cull.mirrored() } else { cull };
             let k = objects.len();
             objects.push(Drawable {
+                program: Program::of(&material, &mesh),
                 mesh,
                 model,
                 normal_matrix,
@@ -473,10 +476,9 @@ fn surface(m: &scene::Material, tint: Vec3, alpha: f32, texture: Option<TextureB
         specular: m.specular,
         shininess: m.shininess,
         unlit: m.unlit,
-        texture,
         emissive: Vec3::ZERO,
-        emissive_texture: None,
         alpha_mode: crate::shade::AlphaMode::Blend,
+        maps: MaterialMaps { color: texture, emission: None },
     }
 }
 

@@ -1,0 +1,137 @@
+//! The general program: any surface, sample by sample.
+//!
+//! **Takes** a run with its triangle's setup (and, for perspective-correct interpolation, its
+//! colour map's coordinates as a plane); **gives** premultiplied colour per sample, in stages:
+//! the weights and their derivatives where a map needs a footprint, the emission map, the
+//! colour map ([`ShadeContext::lookup`]), then [`ShadeContext::finish`]: vertex colour, light
+//! (plus emission), alpha mode. The other programs end in `finish` too.
+
+use glam::{Vec2, Vec3, Vec4};
+
+use super::super::interp::{self, Mode, Plane2, TriSetup};
+use super::super::light::{SurfaceParams, blinn_phong};
+use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
+use crate::geometry::Mesh;
+
+impl ShadeContext<'_> {
+    /// One run, every sample through [`ShadeContext::shade_sample`] (with `plane` as the colour
+    /// map's coordinates, if given).
+    #[inline(always)]
+    pub(in crate::shade) fn general_span(
+        &self,
+        s: &Span<'_, '_>,
+        plane: Option<&Plane2>,
+        dst: &mut [[f32; 4]],
+    ) {
+        for (o, i) in dst.iter_mut().zip(s.span.clone()) {
+            let x = s.row.x(i as u32);
+            *o = self.shade_sample(s.surface, s.idx, s.setup, plane, [x, s.row.y], s.row.step);
+        }
+    }
+
+    /// One sample: weights, attributes, maps, light.
+    #[inline(always)]
+    fn shade_sample(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        plane: Option<&Plane2>,
+        [x, y]: [f64; 2],
+        step: [f64; 2],
+    ) -> [f32; 4] {
+        let m = &s.material;
+        let mut base = m.color.extend(m.alpha);
+        // An emission map is looked up at the sample's footprint, computed once for both maps.
+        let emission_map = m.maps.emission.filter(|_| m.emissive != Vec3::ZERO && !m.unlit);
+        let footprint = emission_map.map(|_| setup.weights_with_derivatives(self.mode, x, y, step));
+        let emitted = match (emission_map, &footprint) {
+            (Some(e), Some(g)) => self
+                .lookup(s.mesh, idx, g, step, e)
+                .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate()),
+            _ => m.emissive,
+        };
+        let Some(t) = m.maps.color else { return self.finish(s, idx, setup, [x, y], base, None, emitted) };
+        if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
+            if let Some(map) = self.maps.get(t.map) {
+                let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
+                base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
+            }
+            return self.finish(s, idx, setup, [x, y], base, None, emitted);
+        }
+        // One sample's footprint: the derivatives per NDC unit times the sample spacing
+        // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
+        let g = footprint.unwrap_or_else(|| setup.weights_with_derivatives(self.mode, x, y, step));
+        if let Some(texel) = self.lookup(s.mesh, idx, &g, step, t) {
+            base *= Vec4::from_array(texel);
+        }
+        self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted)
+    }
+
+    /// The texel of `t` at a sample with weights and derivatives `g` (its coordinate set,
+    /// transform and footprint), or `None` when the mesh has no such set or the map is missing.
+    #[inline(always)]
+    fn lookup(
+        &self,
+        mesh: &Mesh,
+        idx: [usize; 3],
+        g: &interp::Gradient,
+        step: [f64; 2],
+        t: TextureBinding,
+    ) -> Option<[f32; 4]> {
+        let uvs = mesh.uv_set(t.uv_set);
+        if uvs.is_empty() {
+            return None;
+        }
+        let mut uv: Vec2 = lerp3(uvs, idx, g.w);
+        let mut duv_dx = lerp3(uvs, idx, g.dx) * step[0] as f32;
+        let mut duv_dy = lerp3(uvs, idx, g.dy) * step[1] as f32;
+        if let Some(a) = t.uv_transform {
+            (uv, duv_dx, duv_dy) =
+                (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
+        }
+        Some(self.maps.get(t.map)?.sample(&t.sampler, uv, duv_dx, duv_dy))
+    }
+
+    /// The last stage of every lit program, once a sample's base colour (material × maps) is
+    /// known: vertex colour, lighting (plus `emitted`), alpha mode. `wv` are the sample's
+    /// weights if the caller has them.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(in crate::shade) fn finish(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        [x, y]: [f64; 2],
+        mut base: Vec4,
+        wv: Option<[f32; 3]>,
+        emitted: Vec3,
+    ) -> [f32; 4] {
+        let mesh = s.mesh;
+        let m = &s.material;
+        let weights = || wv.unwrap_or_else(|| setup.weights(self.mode, x, y));
+        if !mesh.colors.is_empty() {
+            base *= lerp3(&mesh.colors, idx, weights());
+        }
+        let rgb = if m.unlit {
+            base.truncate()
+        } else {
+            let wv = weights();
+            // Position is never flat: lighting needs where the sample really is.
+            let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
+            let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));
+            let mut n = (s.normal_matrix * lerp3(&mesh.normals, idx, wv)).normalize_or(Vec3::Y);
+            // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
+            // front faces are clockwise on screen.
+            if setup.front == s.mirrored {
+                n = -n;
+            }
+            let v = (self.eye - p).normalize_or(Vec3::Z);
+            let params =
+                SurfaceParams { albedo: base.truncate(), specular: m.specular, shininess: m.shininess };
+            blinn_phong(self.lights, self.ambient, &params, p, n, v) + emitted
+        };
+        premultiply(rgb.extend(base.w), m.alpha_mode)
+    }
+}
