@@ -107,10 +107,7 @@ fn occluder_depth() -> Vec<f32> {
 #[test]
 fn a_later_pass_samples_the_depth_map_an_earlier_pass_wrote() {
     let want = occluder_depth();
-    assert!(
-        want.iter().any(|&d| d < 1.0) && want.iter().any(|&d| d == 1.0),
-        "the occluder covers part of the window"
-    );
+    assert!(want.iter().any(|&d| d < 1.0) && want.contains(&1.0), "the occluder covers part of the window");
     let p = graph_prepared();
     let frame = harness::render(&p);
     let names: Vec<&str> = frame.passes.iter().map(|t| t.name.as_str()).collect();
