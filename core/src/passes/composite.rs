@@ -19,7 +19,7 @@ use crate::decode::image::{Format, decode_image, sniff};
 use crate::error::{Error, Result};
 use crate::image::RgbaImage;
 use crate::limits::Limits;
-use crate::scene::{self, Composite};
+use crate::scene::Composite;
 use crate::texture::Usage;
 
 /// A resolved composite expression.
@@ -139,7 +139,7 @@ pub fn plan(
             Composite::Op { op, a, b, alias } => {
                 let p = format!("{pointer}/{}", op.key(*alias));
                 Node::Op {
-                    op: operator(*op),
+                    op: super::convert::operator(*op),
                     a: Box::new(resolve(a, format!("{p}/0"), layers, load)?),
                     b: Box::new(resolve(b, format!("{p}/1"), layers, load)?),
                 }
@@ -148,18 +148,6 @@ pub fn plan(
     }
     let root = resolve(root, "/composite".into(), layers, &mut load)?;
     Ok(CompositePlan { root, images, image_names })
-}
-
-fn operator(op: scene::Operator) -> Operator {
-    match op {
-        scene::Operator::Over => Operator::Over,
-        scene::Operator::In => Operator::In,
-        scene::Operator::Out => Operator::Out,
-        scene::Operator::Atop => Operator::Atop,
-        scene::Operator::Xor => Operator::Xor,
-        scene::Operator::Clear => Operator::Clear,
-        scene::Operator::Set => Operator::Set,
-    }
 }
 
 impl CompositePlan {

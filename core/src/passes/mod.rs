@@ -15,6 +15,7 @@
 //! timed on its own.
 
 pub mod composite;
+pub mod convert;
 pub mod frame;
 pub mod graph;
 pub mod layer;

@@ -1,0 +1,228 @@
+//! Setup: a validated scene and its assets to a [`Prepared`] render.
+//!
+//! Builds exactly what the scene uses (model no more than a scene needs): each procedural mesh
+//! once per object, each glTF file decoded once however many objects use it, materials and
+//! lights resolved to world-space shading parameters, and the layers in order of first use.
+//! Refuses before any work: an invalid scene, a feature not built yet, a missing asset, or a
+//! scene over its triangle limit.
+
+mod camera;
+mod maps;
+mod materials;
+mod models;
+
+use std::sync::Arc;
+
+use glam::{Mat3, Mat4, Vec3};
+
+use super::composite;
+use super::convert;
+use super::frame::Frame;
+use super::graph::{Compose, PassGraph};
+use super::targets::Targets;
+use super::view::View;
+use crate::assets::Assets;
+use crate::cancel::Cancel;
+use crate::decode::gltf;
+use crate::error::{Error, Result};
+use crate::geometry::Mesh;
+use crate::limits::Limits;
+use crate::output::encode::Encoding8;
+use crate::raster::Cull;
+use crate::scene::{self, Scene};
+use crate::shade::light::Light;
+use crate::shade::{Program, SurfaceMaterial};
+use crate::texture::Texture;
+use maps::MapTable;
+
+/// One mesh to draw, placed and with its material.
+#[derive(Debug, Clone)]
+pub struct Drawable {
+    /// The mesh (shared between objects that use the same glTF file).
+    pub mesh: Arc<Mesh>,
+    /// Object to world.
+    pub model: Mat4,
+    /// Inverse transpose of the model's upper 3×3.
+    pub normal_matrix: Mat3,
+    /// Shading parameters.
+    pub material: SurfaceMaterial,
+    /// What its samples compute, from its material and mesh ([`Program::of`]).
+    pub program: Program,
+    /// Face culling, in screen space: already swapped for a mirrored model.
+    pub cull: Cull,
+    /// Whether the model matrix mirrors (negative determinant): the mesh's front faces, counter-
+    /// clockwise in object space, are clockwise on screen (glTF 2.0, "Transformations").
+    pub mirrored: bool,
+    /// JSON pointer of the scene object it comes from.
+    pub pointer: String,
+}
+
+/// One layer of the camera: a name and the drawables in it, in scene order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerPlan {
+    /// Layer name.
+    pub name: String,
+    /// Indices into [`Prepared::objects`].
+    pub objects: Vec<usize>,
+}
+
+/// A scene ready to render any number of frames.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+    /// 8-bit output encoding.
+    pub encoding: Encoding8,
+    /// The scene's camera, drawing every drawable (each layer's pass draws its own).
+    pub camera: View,
+    /// Premultiplied background.
+    pub background: [f32; 4],
+    /// Ambient light.
+    pub ambient: Vec3,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Every drawable.
+    pub objects: Vec<Drawable>,
+    /// Every map a material samples, decoded or generated once per (name, usage); a map read
+    /// with a mip-mapped filter builds its chain on its first minified lookup.
+    pub maps: Vec<Texture>,
+    /// The name of each of [`Prepared::maps`].
+    pub map_names: Vec<String>,
+    /// The frame's passes: today one per layer (bottom first), then the composite (the
+    /// scene's expression, else the layers stacked with `over`).
+    pub graph: PassGraph,
+    /// Frame buffers handed back by [`Prepared::recycle`], for the next frame.
+    pub targets: Targets,
+    /// What the scene's models ask for that is ignored although it changes the picture, each
+    /// prefixed with the pointer of the first object that uses the model.
+    pub warnings: Vec<String>,
+}
+
+impl Prepared {
+    /// How many maps have built a mip chain so far (on demand, by a minified lookup).
+    pub fn mip_chains_built(&self) -> usize {
+        self.maps.iter().filter(|m| m.built_on_demand()).count()
+    }
+
+    /// Hands a finished frame's buffers back, for the next frame of this scene to render into
+    /// (as a framebuffer is reused from frame to frame) instead of allocating its own.
+    pub fn recycle(&self, frame: Frame) {
+        self.targets.give_color(frame.image.pixels);
+        frame.layers.into_iter().for_each(|l| self.targets.give_layer(l));
+    }
+
+    /// The camera's layers stacked with `over` in this order (the first at the bottom), in
+    /// place of the frame's passes: for a test or a tool that draws prepared objects its own way.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] if a layer names a drawable that does not exist.
+    pub fn with_layers(mut self, layers: Vec<LayerPlan>) -> Result<Prepared> {
+        if layers.iter().flat_map(|l| &l.objects).any(|&o| o >= self.objects.len()) {
+            return Err(Error::Internal("a layer names a drawable that does not exist".into()));
+        }
+        let views = layers.into_iter().map(|l| (l.name, self.camera.with_objects(l.objects))).collect();
+        self.graph = PassGraph::layers(views, Compose::Stack)?;
+        Ok(self)
+    }
+
+    /// The names of the layers the frame renders, in the order the composite reads them.
+    pub fn layer_names(&self) -> Vec<&str> {
+        self.graph.layer_passes().iter().map(|p| p.name.as_str()).collect()
+    }
+
+    /// Triangles the scene draws.
+    pub fn triangle_count(&self) -> u64 {
+        self.objects.iter().map(|o| o.mesh.triangle_count() as u64).sum()
+    }
+}
+
+/// Every problem that stops `scene` from rendering with `assets` under `limits`, in order:
+/// validation, then features not built yet, then missing assets.
+pub fn problems(scene: &Scene, assets: &Assets, limits: &Limits) -> Vec<Error> {
+    let mut all = scene::validate(scene, limits);
+    all.extend(scene::unsupported(scene));
+    all.extend(scene::missing_assets(scene, assets));
+    all
+}
+
+/// The problems of the glTF models `scene` uses that show without reading their buffers or
+/// images ([`gltf::check_model`]: framing, JSON, required extensions, hierarchy, declared counts),
+/// each model once. For a validation that must not decode; [`prepare`] finds these and more.
+pub fn model_problems(scene: &Scene, assets: &Assets, limits: &Limits) -> Vec<Error> {
+    let mut seen = std::collections::BTreeSet::new();
+    scene
+        .used_model_names()
+        .into_iter()
+        .filter(|(name, _)| seen.insert(name.clone()))
+        .filter_map(|(name, _)| gltf::check_model(&name, assets.get(&name)?, limits).err())
+        .collect()
+}
+
+/// Prepares `scene` for rendering (the untimed setup).
+pub fn prepare(scene: &Scene, assets: &Assets, limits: &Limits) -> Result<Prepared> {
+    prepare_with(scene, assets, limits, &Cancel::new())
+}
+
+/// [`prepare`], checking `cancel` before each map and each object is decoded or built, so that
+/// a request whose time budget ran out (or whose client left) during set-up stops there.
+///
+/// The steps, each a file of this module: check every problem first; the [`camera`] view; the
+/// triangle budget of what can be counted without decoding; the [`materials`] that drawn
+/// objects use, with their [`maps`]; the [`models`] (meshes, glTF files, drawables, layers);
+/// then the frame's pass graph (a view per layer and the composite).
+pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Cancel) -> Result<Prepared> {
+    cancel.check()?;
+    if let Some(e) = problems(scene, assets, limits).into_iter().next() {
+        return Err(e);
+    }
+    let camera = camera::camera_view(scene)?;
+    // Triangle budget first, from what can be counted without decoding.
+    let procedural: u64 =
+        scene.objects.iter().filter_map(|o| o.mesh.as_ref()).map(|m| m.triangle_count()).sum();
+    if procedural > limits.max_triangles {
+        return Err(Error::Limit {
+            pointer: "/objects".into(),
+            what: "triangles",
+            actual: procedural,
+            limit: limits.max_triangles,
+        });
+    }
+    // With a composite, only the layers it reads are rendered, so only their objects are built.
+    let all_layers = scene.layers();
+    let referenced = scene.composite.as_ref().map(|c| composite::referenced_layers(c, &all_layers));
+    let drawn = |o: &scene::Object| referenced.as_ref().is_none_or(|r| r.contains(&o.layer.as_str()));
+    let mut maps = MapTable::new(scene, assets, limits);
+    let bound = materials::bind_used(scene, drawn, &mut maps, cancel)?;
+    let inputs = models::ModelInputs { scene, assets, limits, cancel, bound: &bound };
+    let models::Models { objects, mut layers, warnings } = models::build(inputs, drawn, &mut maps)?;
+    if layers.is_empty() && scene.composite.is_none() {
+        layers.push(LayerPlan { name: "main".into(), objects: vec![] });
+    }
+    let compose = match &scene.composite {
+        Some(root) => {
+            let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+            let size = (scene.image.width, scene.image.height);
+            Compose::Expression(composite::plan(root, &names, assets, limits, size)?)
+        }
+        None => Compose::Stack,
+    };
+    let camera = View { objects: (0..objects.len()).collect(), ..camera };
+    let views = layers.into_iter().map(|l| (l.name, camera.with_objects(l.objects))).collect();
+    Ok(Prepared {
+        width: scene.image.width,
+        height: scene.image.height,
+        encoding: convert::encoding(scene.image.encoding),
+        camera,
+        background: scene.background,
+        ambient: convert::vec3(scene.ambient),
+        lights: scene.lights.iter().map(convert::light).collect(),
+        objects,
+        graph: PassGraph::layers(views, compose)?,
+        maps: maps.maps,
+        map_names: maps.names,
+        targets: Targets::default(),
+        warnings,
+    })
+}

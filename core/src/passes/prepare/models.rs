@@ -1,0 +1,168 @@
+//! The models step: every drawn object's meshes (procedural ones built, each glTF file imported
+//! once however many objects use it), placed, with its material, culling and program, under
+//! the scene's triangle limit; and the layers in order of first use.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use glam::{Mat3, Mat4, Vec3};
+
+use super::super::convert;
+use super::maps::{MapTable, gltf_binding};
+use super::materials::{surface, with_pointer};
+use super::{Drawable, LayerPlan};
+use crate::assets::Assets;
+use crate::cancel::Cancel;
+use crate::decode::gltf::{self, GltfMaterial, GltfTextureRef};
+use crate::error::{Error, Result};
+use crate::geometry::{Mesh, primitives};
+use crate::limits::Limits;
+use crate::raster::Cull;
+use crate::scene::{self, MeshSource, Scene};
+use crate::shade::{Program, SurfaceMaterial, TextureBinding};
+
+/// A decoded glTF file: each primitive's mesh (shared by every object using the file), its
+/// material, its node transform, and its colour and emission maps' bindings.
+type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, [Option<TextureBinding>; 2])>;
+
+/// What the models step gives.
+pub(super) struct Models {
+    /// Every drawable, in scene order.
+    pub objects: Vec<Drawable>,
+    /// The layers, in order of first use, each with its drawables.
+    pub layers: Vec<LayerPlan>,
+    /// What the models ask for that is ignored although it changes the picture.
+    pub warnings: Vec<String>,
+}
+
+/// The inputs of the models step.
+pub(super) struct ModelInputs<'s, 'b> {
+    pub scene: &'s Scene,
+    pub assets: &'s Assets,
+    pub limits: &'s Limits,
+    pub cancel: &'s Cancel,
+    /// The colour-map binding of each used scene material ([`super::materials::bind_used`]).
+    pub bound: &'b BTreeMap<&'s str, Option<TextureBinding>>,
+}
+
+/// Builds the drawables of every object `drawn` accepts, adding glTF images to `maps`.
+pub(super) fn build(
+    inputs: ModelInputs<'_, '_>,
+    drawn: impl Fn(&scene::Object) -> bool,
+    maps: &mut MapTable<'_>,
+) -> Result<Models> {
+    let ModelInputs { scene, assets, limits, cancel, bound } = inputs;
+    let mut gltf_cache: BTreeMap<&str, Arc<ImportedModel>> = BTreeMap::new();
+    let mut warnings = Vec::new();
+    let mut objects = Vec::new();
+    let mut layers: Vec<LayerPlan> = Vec::new();
+    let mut total = 0u64;
+    for (i, obj) in scene.objects.iter().enumerate() {
+        if !drawn(obj) {
+            continue;
+        }
+        cancel.check()?;
+        let pointer = format!("/objects/{i}");
+        let model = obj.transform.matrix();
+        let scene_material = obj.material.as_ref().and_then(|m| scene.materials.get(m));
+        let texture = obj.material.as_deref().and_then(|m| bound.get(m).copied().flatten());
+        let mut placed: Vec<(Arc<Mesh>, Mat4, SurfaceMaterial, Cull)> = Vec::new();
+        if let Some(src) = &obj.mesh {
+            let mesh = match src {
+                MeshSource::Plane(p) => primitives::plane(p.size, p.uv_scale),
+                MeshSource::Sphere(s) => primitives::uv_sphere(s.radius, s.segments, s.rings),
+                MeshSource::Box(b) => primitives::cuboid(b.size),
+            };
+            let m = scene_material.cloned().unwrap_or_default();
+            placed.push((Arc::new(mesh), model, surface(&m, Vec3::ONE, 1.0, texture), convert::cull(m.cull)));
+        } else if let Some(name) = &obj.gltf {
+            let prims = match gltf_cache.get(name.as_str()) {
+                Some(p) => p.clone(),
+                None => {
+                    let bytes = assets.get(name).ok_or_else(|| Error::MissingAsset {
+                        name: name.clone(),
+                        pointer: format!("{pointer}/gltf"),
+                    })?;
+                    let model = gltf::import_model(name, bytes, assets, limits)
+                        .map_err(|e| with_pointer(e, &format!("{pointer}/gltf")))?;
+                    warnings.extend(model.warnings.iter().map(|w| format!("{pointer}/gltf: {name} {w}")));
+                    // The model's images join the scene's maps (decoded once per file).
+                    let first = maps.add_model_images(name, model.images);
+                    let prims: Vec<_> = model
+                        .primitives
+                        .into_iter()
+                        .map(|p| {
+                            let mut bind =
+                                |t: Option<GltfTextureRef>| t.map(|t| gltf_binding(maps, first, t));
+                            let textures =
+                                [bind(p.material.base_color_texture), bind(p.material.emissive_texture)];
+                            (Arc::new(p.mesh), p.material, p.transform, textures)
+                        })
+                        .collect();
+                    let prims = Arc::new(prims);
+                    gltf_cache.insert(name, prims.clone());
+                    prims
+                }
+            };
+            for (mesh, gm, transform, [gltf_texture, emissive_texture]) in prims.iter() {
+                let (m, c) = match scene_material {
+                    // A scene material replaces the file's.
+                    Some(m) => (surface(m, Vec3::ONE, 1.0, texture), convert::cull(m.cull)),
+                    None => {
+                        let base = scene::Material { unlit: gm.unlit, ..Default::default() };
+                        let c = if gm.double_sided { Cull::None } else { Cull::Back };
+                        let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_texture);
+                        (m.emissive, m.maps.emission) = (gm.emissive, *emissive_texture);
+                        m.alpha_mode = convert::alpha_mode(gm.alpha_mode);
+                        (m, c)
+                    }
+                };
+                placed.push((mesh.clone(), model * *transform, m, c));
+            }
+        }
+        for (mesh, model, material, cull) in placed {
+            total += mesh.triangle_count() as u64;
+            if total > limits.max_triangles {
+                return Err(Error::Limit {
+                    pointer: pointer.clone(),
+                    what: "triangles",
+                    actual: total,
+                    limit: limits.max_triangles,
+                });
+            }
+            let k = objects.len();
+            objects.push(drawable(mesh, model, material, cull, pointer.clone()));
+            match layers.iter_mut().find(|l| l.name == obj.layer) {
+                Some(l) => l.objects.push(k),
+                None => layers.push(LayerPlan { name: obj.layer.clone(), objects: vec![k] }),
+            }
+        }
+    }
+    Ok(Models { objects, layers, warnings })
+}
+
+/// A mesh placed by `model` with `material`, culled by `cull` in object space.
+fn drawable(
+    mesh: Arc<Mesh>,
+    model: Mat4,
+    material: SurfaceMaterial,
+    cull: Cull,
+    pointer: String,
+) -> Drawable {
+    let linear = Mat3::from_mat4(model);
+    let normal_matrix = linear.inverse().transpose();
+    let normal_matrix = if normal_matrix.is_finite() { normal_matrix } else { Mat3::IDENTITY };
+    // Only the sign counts (a model scaled down a thousandfold has a tiny determinant).
+    let mirrored = linear.determinant() < 0.0;
+    let cull = if mirrored { cull.mirrored() } else { cull };
+    Drawable {
+        program: Program::of(&material, &mesh),
+        mesh,
+        model,
+        normal_matrix,
+        material,
+        cull,
+        mirrored,
+        pointer,
+    }
+}
