@@ -4,7 +4,9 @@
 //! (layer colour and depth, the final image) handed back with [`Prepared::recycle`] are taken
 //! again by the next frame of the same prepared scene, instead of being allocated, zeroed by the
 //! allocator and faulted in page by page every frame. So is each band's working memory (the
-//! tile's visibility buffer and the shading scratch).
+//! tile's visibility buffer and the shading scratch), and the texels of the maps a frame's
+//! passes write for later passes to sample (a depth map's texels are a colour buffer of the
+//! same size: they come from, and go back to, the colour pool at the end of the frame).
 //!
 //! **Invariant.** A buffer taken from here holds whatever the last frame left in it: whoever
 //! takes one writes every element before anything reads it. The passes do (every tile writes
