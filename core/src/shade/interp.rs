@@ -17,7 +17,8 @@
 
 use glam::{DVec3, Vec4};
 
-use crate::texture::{Lookups, ProjectiveRow};
+use super::project::{self, ProjectiveRow};
+use crate::texture::Lookups;
 
 /// How varyings are interpolated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -134,12 +135,12 @@ impl PlaneRow {
 
     /// The lookups of the next `n` samples (coordinates, and their derivatives per sample when
     /// `derivatives`, else zeros) into `out`, which then holds exactly these; false if a sample
-    /// lies on the plane's horizon (`out` is then unspecified). See [`Lookups::project`].
+    /// lies on the plane's horizon (`out` is then unspecified). See [`project::project`].
     #[inline]
     pub fn lookups(&mut self, n: usize, derivatives: bool, out: &mut Lookups) -> bool {
         let row = ProjectiveRow { at: self.at, step: self.step, dx: self.x, dy: self.y };
         self.at += self.step * n as f64;
-        out.project(&row, n, derivatives)
+        project::project(out, &row, n, derivatives)
     }
 }
 

@@ -10,6 +10,7 @@
 
 pub mod interp;
 pub mod light;
+pub mod project;
 
 use glam::{Affine2, Mat3, Mat4, Vec2, Vec3, Vec4};
 
