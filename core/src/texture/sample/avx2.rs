@@ -15,8 +15,11 @@ use std::arch::x86_64::*;
 
 use glam::Vec2;
 
-use super::super::fixed;
-use super::{Fixed, FixedChain, Lookups, MAGIC, MaskedChain, ProbeBox, Texture, probes_2x2_masked};
+use super::Lookups;
+use super::area::{ProbeBox, probes_2x2_masked};
+use super::gl::{FixedChain, MAGIC, MaskedChain};
+use crate::texture::Texture;
+use crate::texture::fixed::{self, Fixed};
 
 /// Whether this CPU runs the kernels of this module.
 #[inline]
@@ -106,7 +109,7 @@ struct Corners {
     ay: [f32; 8],
 }
 
-/// [`super::MaskedLevel::bilinear`]'s addressing in the levels `k` of the lanes, for the
+/// [`super::gl::MaskedLevel::bilinear`]'s addressing in the levels `k` of the lanes, for the
 /// coordinates' fractions `fu`, `fv` (`u − ⌊u⌋`).
 #[inline]
 #[target_feature(enable = "avx2")]
@@ -340,7 +343,7 @@ pub(super) unsafe fn trilinear_many<'a>(
     }
 }
 
-/// A 15-bit copy's level tables ([`super::Fixed`]): sizes, masks, stored row lengths and where
+/// A 15-bit copy's level tables ([`Fixed`]): sizes, masks, stored row lengths and where
 /// each level starts in the one texel array, 16 entries each, read from memory as needed (kept
 /// in registers, as [`Levels`] keeps the float ones, they are twelve that the kernel then
 /// spills); and the copy's level count in every lane.
@@ -411,7 +414,7 @@ impl FixedCorners {
     const ZERO: FixedCorners = FixedCorners { top: [0; 8], bottom: [0; 8] };
 }
 
-/// [`super::fixed::weight`] per lane.
+/// [`fixed::weight`] per lane.
 #[inline]
 #[target_feature(enable = "avx2")]
 fn weights(a: __m256) -> __m256i {
@@ -477,7 +480,7 @@ fn shuffle_bytes128(a: __m128i, pattern: __m128i) -> __m128i {
 /// [`Texture::trilinear_many`] through the 15-bit copy of `chain`, eight lookups at a time,
 /// into `dst` (as long as `lookups`): the level of detail and the addressing on eight lanes as
 /// in [`trilinear_many`], then two lookups at a time the texels and [`Fixed::trilinear`]'s lerps
-/// on 16-bit lanes (`pmulhrsw`, whose rounding [`super::fixed::lerp`] is):
+/// on 16-bit lanes (`pmulhrsw`, whose rounding [`fixed::lerp`] is):
 ///
 /// - along y, per lookup, both levels' top pairs in one register and their bottom pairs in
 ///   another (two 16-byte reads each);
