@@ -12,7 +12,7 @@ use tessel_core::decode::gltf::{
     AlphaMode, GltfModel, GltfPrimitive, IMAGE_BUDGET_FACTOR, import, import_model,
 };
 use tessel_core::error::DecodeErrorKind;
-use tessel_core::scene::{Filter, Wrap};
+use tessel_core::texture::{Filter, Wrap};
 use tessel_core::{Assets, Error, Limits};
 use tessel_tests::glb::{base64, embed_buffer, mesh_document, pack_glb, push_view, s4_mesh_glb, write_glb};
 

@@ -714,8 +714,7 @@ fn s1_aniso16_is_bit_identical_on_1_and_2_threads() {
 /// their sum; this test keeps it fixed.
 #[test]
 fn anisotropic_area_probes_are_exact() {
-    use tessel_core::scene::Wrap;
-    use tessel_core::texture::{Level, sample};
+    use tessel_core::texture::{Level, Wrap, sample};
     // 1. A uniform level reads back as itself. Measured: worst |v − 1| = 1.45e-4 (u = 0.251,
     //    e = 0.001); area(u = 0.9, e = 0.01) = 1.0000339.
     let level = Level::filled(4, 4, [1.0; 4]);

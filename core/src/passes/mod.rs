@@ -11,6 +11,7 @@
 //! same plan, run before the passes that read them; each reports its own timing.
 
 pub mod composite;
+pub mod convert;
 pub mod frame;
 pub mod layer;
 pub mod prepare;

@@ -12,6 +12,7 @@ use std::sync::Arc;
 use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use super::composite::{self, CompositePlan};
+use super::convert;
 use super::frame::Frame;
 use super::targets::Targets;
 use crate::assets::Assets;
@@ -160,7 +161,7 @@ impl MapTable<'_> {
     /// the first time), and its sampler.
     fn bind(&mut self, t: &scene::TextureRef) -> Result<TextureBinding> {
         let usage = if t.data { Usage::Data } else { Usage::Color };
-        let sampler = Sampler::from(t);
+        let sampler = convert::sampler(t);
         let key = (t.map.clone(), t.data);
         let k = match self.index.get(&key) {
             Some(&k) => k,
@@ -181,8 +182,8 @@ impl MapTable<'_> {
                         }
                         e => e,
                     })?
-                } else if let Some(def) = self.scene.maps.get(&t.map) {
-                    procedural::generate(def, usage)
+                } else if let Some(def) = self.scene.maps.get(&t.map).and_then(convert::procedural) {
+                    procedural::generate(&def, usage)
                 } else {
                     let bytes = self
                         .assets

@@ -33,8 +33,8 @@ pub mod wrap;
 
 use std::sync::OnceLock;
 
-pub use sample::{Lookup, Lookups, Sampler};
-pub use wrap::wrap;
+pub use sample::{Filter, Lookup, Lookups, Sampler};
+pub use wrap::{Wrap, wrap};
 
 /// How a map is used, which decides how 8- and 16-bit PNG/JPEG values are decoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,9 +1,10 @@
 //! Procedural maps: the checker, gradient and noise generators a scene declares under `maps`.
 //!
-//! Takes a [`MapDef`]; gives a one-level [`Texture`] of `size × size` texels (mips are built by the
-//! caller when the map is minified). Colours are linear RGB as written in the scene, alpha 1, for
-//! both [`Usage`]s: there is no encoding to undo, so a generated map means the same numbers
-//! whether it colours a surface or drives a bump.
+//! Takes a [`Procedural`] (a scene's map definition, converted by
+//! [`crate::passes::convert::procedural`]); gives a one-level [`Texture`] of `size × size` texels
+//! (mips are built by the caller when the map is minified). Colours are linear RGB as written in
+//! the scene, alpha 1, for both [`Usage`]s: there is no encoding to undo, so a generated map
+//! means the same numbers whether it colours a surface or drives a bump.
 //!
 //! * **checker** — texel `(i, j)` is `a` when `⌊i·checks/size⌋ + ⌊j·checks/size⌋` is even, else
 //!   `b`; with `checks` dividing `size` the checks sit on texel boundaries, so nearest sampling
@@ -23,18 +24,81 @@
 //! of 0 generates a 1×1 map rather than an empty one.
 
 use super::{Level, Texture, Usage};
-use crate::scene::{CheckerMap, GradientDirection, GradientMap, MapDef, NoiseMap};
+
+/// A generated map: which generator, with its parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Procedural {
+    /// A checkerboard.
+    Checker(Checker),
+    /// A linear or radial gradient.
+    Gradient(Gradient),
+    /// Fractal value noise.
+    Noise(Noise),
+}
+
+/// A checkerboard of `checks` × `checks` squares, `a` in the corner at texel (0, 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Checker {
+    /// Side in texels (0 counts as 1).
+    pub size: u32,
+    /// Squares along each side (0 counts as 1).
+    pub checks: u32,
+    /// Linear RGB of the first squares.
+    pub a: [f32; 3],
+    /// Linear RGB of the other squares.
+    pub b: [f32; 3],
+}
+
+/// A gradient from `from` to `to`, its `t` taken at texel centres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gradient {
+    /// Side in texels (0 counts as 1).
+    pub size: u32,
+    /// Linear RGB at `t = 0`.
+    pub from: [f32; 3],
+    /// Linear RGB at `t = 1`.
+    pub to: [f32; 3],
+    /// Which way `t` runs.
+    pub direction: Direction,
+}
+
+/// Which way a gradient's `t` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// Along columns: 0 at the left edge, 1 at the right.
+    Horizontal,
+    /// Along rows: 0 at row 0 (`v = 0`), 1 at the last row.
+    Vertical,
+    /// The distance from the centre over the inscribed radius, capped at 1.
+    Radial,
+}
+
+/// Fractal value noise between `low` and `high`, tiling seamlessly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// Side in texels (0 counts as 1).
+    pub size: u32,
+    /// Noise cells along each side at the first octave (rounded, at least 1, at most 2¹⁵; 1 if
+    /// not finite).
+    pub scale: f32,
+    /// Octaves summed, each at twice the frequency and half the amplitude (clamped to 1 to 16).
+    pub octaves: u32,
+    /// Random seed: the same seed gives the same map.
+    pub seed: u32,
+    /// Linear RGB where the noise is 0.
+    pub low: [f32; 3],
+    /// Linear RGB where the noise is 1.
+    pub high: [f32; 3],
+}
 
 /// Generates the map `def` describes (see the module documentation). `usage` does not change the
 /// texels: procedural colours are linear either way.
-pub fn generate(def: &MapDef, usage: Usage) -> Texture {
+pub fn generate(def: &Procedural, usage: Usage) -> Texture {
     let _ = usage;
     let level = match def {
-        MapDef::Checker(m) => checker(m),
-        MapDef::Gradient(m) => gradient(m),
-        MapDef::Noise(m) => noise(m),
-        // Not procedural: uploaded chains are decoded by the renderer's setup, never generated.
-        MapDef::Levels(_) => Level::filled(1, 1, [0.0; 4]),
+        Procedural::Checker(m) => checker(m),
+        Procedural::Gradient(m) => gradient(m),
+        Procedural::Noise(m) => noise(m),
     };
     Texture::from_level(level)
 }
@@ -58,7 +122,7 @@ fn fill(size: u32, f: impl Fn(u32, u32) -> [f32; 4]) -> Level {
     Level { width: size, height: size, texels }
 }
 
-fn checker(m: &CheckerMap) -> Level {
+fn checker(m: &Checker) -> Level {
     let size = u64::from(m.size.max(1));
     let checks = u64::from(m.checks.max(1));
     let (a, b) = (rgba(m.a), rgba(m.b));
@@ -68,16 +132,14 @@ fn checker(m: &CheckerMap) -> Level {
     })
 }
 
-fn gradient(m: &GradientMap) -> Level {
+fn gradient(m: &Gradient) -> Level {
     let size = m.size.max(1) as f32;
     fill(m.size, |i, j| {
         let (x, y) = ((i as f32 + 0.5) / size, (j as f32 + 0.5) / size);
         let t = match m.direction {
-            GradientDirection::Horizontal => x,
-            GradientDirection::Vertical => y,
-            GradientDirection::Radial => {
-                (((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5)).sqrt() * 2.0).min(1.0)
-            }
+            Direction::Horizontal => x,
+            Direction::Vertical => y,
+            Direction::Radial => (((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5)).sqrt() * 2.0).min(1.0),
         };
         lerp3(m.from, m.to, t)
     })
@@ -117,7 +179,7 @@ fn value_noise(x: f64, y: f64, period: u64, octave: u32, seed: u32) -> f64 {
     top + ty * (bottom - top)
 }
 
-fn noise(m: &NoiseMap) -> Level {
+fn noise(m: &Noise) -> Level {
     let size = f64::from(m.size.max(1));
     let cells = if m.scale.is_finite() { m.scale.round().clamp(1.0, 32768.0) as u64 } else { 1 };
     let octaves = m.octaves.clamp(1, 16);
@@ -139,7 +201,7 @@ mod tests {
 
     fn check(size: u32, checks: u32) -> Texture {
         generate(
-            &MapDef::Checker(CheckerMap { size, checks, a: [1.0, 0.5, 0.0], b: [0.0, 0.25, 1.0] }),
+            &Procedural::Checker(Checker { size, checks, a: [1.0, 0.5, 0.0], b: [0.0, 0.25, 1.0] }),
             Usage::Color,
         )
     }
@@ -187,7 +249,7 @@ mod tests {
     fn gradients_run_from_to() {
         let g = |direction| {
             generate(
-                &MapDef::Gradient(GradientMap {
+                &Procedural::Gradient(Gradient {
                     size: 4,
                     from: [0.0, 1.0, 0.0],
                     to: [1.0, 0.0, 0.5],
@@ -196,29 +258,29 @@ mod tests {
                 Usage::Data,
             )
         };
-        let h = g(GradientDirection::Horizontal);
+        let h = g(Direction::Horizontal);
         let row: Vec<f32> = (0..4).map(|i| h.levels[0].texel(i, 2)[0]).collect();
         assert_eq!(row, [0.125, 0.375, 0.625, 0.875]);
         assert_eq!(h.levels[0].texel(0, 0), [0.125, 0.875, 0.0625, 1.0]);
-        let v = g(GradientDirection::Vertical);
+        let v = g(Direction::Vertical);
         let col: Vec<f32> = (0..4).map(|j| v.levels[0].texel(3, j)[0]).collect();
         assert_eq!(col, [0.125, 0.375, 0.625, 0.875]);
-        let r = g(GradientDirection::Radial);
+        let r = g(Direction::Radial);
         // Texel (1, 1) is √2·⅛ from the centre over a radius of ½; corners are past the circle.
         let want = 2f32.sqrt() * 0.25;
         assert!((r.levels[0].texel(1, 1)[0] - want).abs() < 1e-6);
         assert_eq!(r.levels[0].texel(0, 0)[0], (0.75f32 * 2f32.sqrt()).min(1.0));
         // Bilinear sampling reproduces lerp(from, to, u) inside the map.
         let big = generate(
-            &MapDef::Gradient(GradientMap {
+            &Procedural::Gradient(Gradient {
                 size: 16,
                 from: [0.0; 3],
                 to: [1.0; 3],
-                direction: GradientDirection::Horizontal,
+                direction: Direction::Horizontal,
             }),
             Usage::Color,
         );
-        let s = crate::texture::Sampler::new(crate::scene::Filter::Bilinear, crate::scene::Wrap::Clamp);
+        let s = crate::texture::Sampler::new(crate::texture::Filter::Bilinear, crate::texture::Wrap::Clamp);
         for u in [0.1f32, 0.3, 0.5, 0.77, 0.9] {
             let p = big.sample(&s, glam::Vec2::new(u, 0.5), glam::Vec2::ZERO, glam::Vec2::ZERO);
             assert!((p[0] - u).abs() < 1e-6, "{u}: {}", p[0]);
@@ -227,7 +289,7 @@ mod tests {
 
     fn noise_map(seed: u32, octaves: u32) -> Texture {
         generate(
-            &MapDef::Noise(NoiseMap { size: 32, scale: 4.0, octaves, seed, low: [0.2; 3], high: [0.8; 3] }),
+            &Procedural::Noise(Noise { size: 32, scale: 4.0, octaves, seed, low: [0.2; 3], high: [0.8; 3] }),
             Usage::Data,
         )
     }

@@ -9,7 +9,17 @@
 //!   `mirror(a) = a ≥ 0 ? a : −(1 + a)`: the tile is repeated, every other copy flipped, and the
 //!   edge texels are doubled at each seam (… 1 0 | 0 1 2 3 | 3 2 …), so −1 → 0 and −2 → 1.
 
-use crate::scene::Wrap;
+/// What lies outside a level: how a texel index past its edge is brought back into it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// GL's REPEAT: the level tiles.
+    #[default]
+    Repeat,
+    /// GL's CLAMP_TO_EDGE: the edge texels extend.
+    Clamp,
+    /// GL's MIRRORED_REPEAT: the level tiles, every other copy flipped.
+    Mirror,
+}
 
 /// The texel index that `coord` addresses along an axis of `size` texels under `mode`.
 ///

@@ -160,7 +160,7 @@ mod tests {
     use super::*;
     use crate::color::srgb_u8_to_linear;
     use crate::error::DecodeErrorKind;
-    use crate::scene::{Filter, Wrap};
+    use crate::texture::{Filter, Wrap};
 
     fn png(width: u32, height: u32, texel: [u8; 4]) -> Vec<u8> {
         let texels = texel.repeat((width * height) as usize);

@@ -11,8 +11,7 @@ use json::validation::Checked;
 use super::images::ImageUses;
 use super::{Importer, malformed};
 use crate::error::Result;
-use crate::scene::{Filter, Wrap};
-use crate::texture::Usage;
+use crate::texture::{Filter, Usage, Wrap};
 use glam::{Affine2, Mat2, Vec2, Vec3, Vec4};
 use serde::Deserialize as _;
 

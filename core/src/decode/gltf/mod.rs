@@ -119,7 +119,7 @@
 //! primitive without it is then malformed); a `texCoord` of 2 or more is refused. A texture
 //! without a sampler gets glTF's default (repeat, auto filtering). One filter applies to both minification and magnification:
 //!
-//! | glTF `minFilter` (and `magFilter`)                         | [`Filter`](crate::scene::Filter) |
+//! | glTF `minFilter` (and `magFilter`)                         | [`Filter`](crate::texture::Filter) |
 //! |------------------------------------------------------------|-----------|
 //! | `NEAREST` 9728, with `magFilter` `NEAREST` 9728 or absent  | `Nearest`   |
 //! | `NEAREST` 9728, with `magFilter` `LINEAR` 9729             | `Bilinear`  |
@@ -127,7 +127,7 @@
 //! | any `*_MIPMAP_*` (9984, 9985, 9986, 9987), any `magFilter` | `Trilinear` |
 //! | absent, any `magFilter`                                    | `Trilinear` |
 //!
-//! | glTF `wrapS` / `wrapT`     | [`Wrap`](crate::scene::Wrap) |
+//! | glTF `wrapS` / `wrapT`     | [`Wrap`](crate::texture::Wrap) |
 //! |----------------------------|----------|
 //! | `CLAMP_TO_EDGE` 33071      | `Clamp`  |
 //! | `MIRRORED_REPEAT` 33648    | `Mirror` |

@@ -10,8 +10,7 @@ use glam::{Vec2, Vec4};
 
 use super::Wraps;
 use super::gl::{MAGIC, MaskedLevel, floor, floor_small, int_small};
-use crate::scene::Wrap;
-use crate::texture::wrap::{reduce, wrap};
+use crate::texture::wrap::{Wrap, reduce, wrap};
 use crate::texture::{Level, Texture};
 
 /// `⌈log2 x⌉` for `x > 1` from the bits (exact: the exponent, plus one unless the mantissa is

@@ -9,9 +9,9 @@
 use glam::Vec2;
 
 use super::gl::{FixedChain, MaskedChain, bilinear, nearest};
-use super::{Sampler, Wraps};
-use crate::scene::{Filter, Wrap};
+use super::{Filter, Sampler, Wraps};
 use crate::texture::Texture;
+use crate::texture::wrap::Wrap;
 
 #[cfg(target_arch = "x86_64")]
 use super::avx2;

@@ -10,9 +10,8 @@ use glam::{Vec2, Vec4};
 use super::area::{ProbeBox, ceil_log2, probes_2x2_masked};
 use super::gl::MaskedChain;
 use super::{Lookup, Sampler, Wraps};
-use crate::scene::Wrap;
 use crate::texture::Texture;
-use crate::texture::wrap::reduce;
+use crate::texture::wrap::{Wrap, reduce};
 
 /// An anisotropic footprint ([`footprint`]): how many probes, along which axis, with which
 /// box each, all in level-0 texels.

@@ -10,9 +10,8 @@
 use glam::{Vec2, Vec4};
 
 use super::{Lookup, Wraps};
-use crate::scene::Wrap;
 use crate::texture::fixed::Fixed;
-use crate::texture::wrap::{reduce, wrap};
+use crate::texture::wrap::{Wrap, reduce, wrap};
 use crate::texture::{Level, Texture};
 
 #[inline(always)]

@@ -54,7 +54,7 @@
 use glam::Vec2;
 
 use super::Texture;
-use crate::scene::{Filter, TextureRef, Wrap};
+use super::wrap::Wrap;
 
 mod area;
 mod batch;
@@ -71,6 +71,21 @@ pub use batch::{Lookup, Lookups};
 use gl::FixedChain;
 pub use gl::{bilinear, nearest};
 pub(super) use gl::{floor_small, int_small};
+
+/// Which filter a lookup uses (the module documentation gives each).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Filter {
+    /// GL NEAREST on level 0: the texel under the coordinate.
+    Nearest,
+    /// GL LINEAR on level 0: the four texels around the coordinate, blended.
+    Bilinear,
+    /// GL LINEAR_MIPMAP_LINEAR: bilinear in the two levels around the level of detail, blended.
+    #[default]
+    Trilinear,
+    /// The footprint filter: area probes along the footprint ellipse's major axis, at most
+    /// [`Sampler::anisotropy`] of them.
+    Anisotropic,
+}
 
 /// How a texture is read: the filter, what lies outside `0..1`, and the most probes along the
 /// major axis of an anisotropic footprint.
@@ -95,12 +110,6 @@ impl Default for Sampler {
             wrap_v: Wrap::default(),
             anisotropy: Self::MAX_ANISOTROPY,
         }
-    }
-}
-
-impl From<&TextureRef> for Sampler {
-    fn from(t: &TextureRef) -> Self {
-        Sampler { filter: t.filter, wrap: t.wrap, wrap_v: t.wrap, anisotropy: t.anisotropy }
     }
 }
 

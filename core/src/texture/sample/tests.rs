@@ -660,21 +660,3 @@ fn anisotropic_beats_trilinear_on_a_16_to_1_footprint() {
         assert!(p.iter().zip([0.3, 0.6, 0.9, 1.0]).all(|(a, b)| (a - b).abs() < 1e-6), "{p:?}");
     }
 }
-
-#[test]
-fn sampler_from_scene_and_mip_needs() {
-    let r = TextureRef {
-        map: "m".into(),
-        filter: Filter::Anisotropic,
-        anisotropy: 8,
-        wrap: Wrap::Mirror,
-        data: false,
-    };
-    let sam = Sampler::from(&r);
-    assert_eq!(
-        sam,
-        Sampler { filter: Filter::Anisotropic, wrap: Wrap::Mirror, wrap_v: Wrap::Mirror, anisotropy: 8 }
-    );
-    assert!(sam.needs_mips());
-    assert!(!Sampler::new(Filter::Bilinear, Wrap::Clamp).needs_mips());
-}
