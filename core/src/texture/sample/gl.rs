@@ -33,9 +33,9 @@ pub(super) fn floor(x: f32) -> f32 {
 /// mantissa read as a linear fraction (`ρ = 2^e·m`, `m ∈ [1, 2)` gives `e + m − 1`). Exact at
 /// powers of two, at most 0.086 below `log2` in between (GL allows approximating the level of
 /// detail); it blends towards the sharper level, which suits box-filtered truth: on S1 it
-/// scores 28.40 / 22.76 dB where the exact logarithm scores 28.16 / 22.62 (llvmpipe 28.29 /
-/// 22.69). Non-positive or NaN `ρ` is −∞ (magnification), `∞` stays `∞`; subnormals are
-/// magnification anyway and read as −∞ too.
+/// scores above the exact logarithm, and above llvmpipe (measured in BENCHMARKS.md,
+/// "Trilinear level of detail"). Non-positive or NaN `ρ` is −∞ (magnification), `∞` stays `∞`;
+/// subnormals are magnification anyway and read as −∞ too.
 #[inline(always)]
 pub(crate) fn texture_unit_log2(rho: f32) -> f32 {
     if rho.is_nan() || rho < f32::MIN_POSITIVE {

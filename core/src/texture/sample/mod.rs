@@ -20,20 +20,21 @@
 //!   left singular vector. It takes `N = min(⌈σ_max/(2σ_min)⌉, anisotropy)` probes at the centres of
 //!   `N` equal segments of the major axis (offsets `((k + ½)/N − ½)·σ_max`, the footprint's extent
 //!   being one pixel) and averages them with equal (box) weights. Each probe is an **area probe**
-//!   ([`area`](fn@area), [`Texture::area_mip`]): the exact mean of the nearest-texel reconstruction over an
-//!   axis-aligned box the size of its `σ_max/N × σ_min` segment (sides `√((e_x·l)² + (e_y·σ_min)²)`,
-//!   its second moments), in the one mip level `⌈λ⌉` where the box's longer side is half a texel
-//!   to one texel, so it overlaps at most 2 × 2 texels (level 0 when magnified). On S1 that
-//!   scores 53.1 / 44.6 dB where blending `⌊λ⌋` and `⌊λ⌋ + 1` with boxes of one to two texels
-//!   (3 × 3 texels each) scored 52.9 / 44.7 at 2.2 times the work. A box may be twice as long as
-//!   it is wide, which is why half as many probes as GL's suffice: on S1, ⌈ratio/2⌉ probes score
-//!   53.1 / 44.6 dB, ⌈ratio/3⌉ 52.2 / 39.0 and ⌈ratio/4⌉ 51.2 / 35.5, at 586, 522 and 491 M
-//!   instructions a frame. Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel
-//!   (S1 scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
+//!   ([`area`](fn@area), [`Texture::area_mip`]): the exact mean of the nearest-texel
+//!   reconstruction over an axis-aligned box the size of its `σ_max/N × σ_min` segment (sides
+//!   `√((e_x·l)² + (e_y·σ_min)²)`, its second moments), in the one mip level `⌈λ⌉` where the
+//!   box's longer side is half a texel to one texel, so it overlaps at most 2 × 2 texels (level 0
+//!   when magnified). On S1 that one level scores about as well as blending `⌊λ⌋` and `⌊λ⌋ + 1`
+//!   with boxes of one to two texels (3 × 3 texels each), for under half the work. A box may
+//!   be twice as long as it is wide, which is why half as many probes as GL's suffice; fewer
+//!   still (⌈ratio/3⌉, ⌈ratio/4⌉) save little work and lose much of the fine variant's score.
+//!   Box weights and boxes, not GL's tents, because the truth is the box-filtered pixel (S1
+//!   scores against `∬ c dA / area`): under magnification an area probe *is* that integral,
 //!   where bilinear's tent blurs every texel edge by a texel; and the probes tile the footprint
 //!   rather than overlap. The ellipse, rather than GL's "longer of the two columns of `J`", keeps
-//!   the axis and the ratio right for rotated and sheared footprints. On S1 this scores 53 / 45 dB
-//!   (coarse / fine) where GL's scheme is modelled at 35.5 / 25.1 (BENCHMARKS.md).
+//!   the axis and the ratio right for rotated and sheared footprints. On S1 this scores well
+//!   above GL's scheme as modelled, coarse and fine (measured in BENCHMARKS.md, "Anisotropic
+//!   filter design").
 //!
 //! **Robustness:** a NaN coordinate samples at 0 (∞ too, except under `clamp`, where it is the
 //! edge); a NaN derivative counts as 0 (so a footprint of only NaN is magnification, level 0) and

@@ -161,8 +161,9 @@ fn shuffle_bytes128(a: __m128i, pattern: __m128i) -> __m128i {
 /// results leave as one conversion to `f32` and one 32-byte store. The results are the scalar
 /// path's bit for bit; the tests check it.
 ///
-/// (Hardware gathers of one texel per lane were tried first: fewer instructions, but 35 % slower
-/// on the Xeon this was measured on.)
+/// (Hardware gathers of one texel per lane were tried first: fewer instructions, but slower on
+/// the Xeon this was measured on; measured in BENCHMARKS.md, "15-bit trilinear kernel: hardware
+/// gathers".)
 ///
 /// # Safety
 /// The CPU must have AVX2.
