@@ -6,10 +6,9 @@ use glam::{DMat4, DVec3, Vec2, Vec3, Vec4};
 use tessel_core::passes::{
     Compose, FaceCulling, Pass, PassGraph, PassKind, Prepared, Target, TargetId, TargetKind, Writes,
 };
-use tessel_core::scene::{Filter, Wrap};
 use tessel_core::shade::TextureBinding;
 use tessel_core::shade::interp::Mode;
-use tessel_core::texture::Sampler;
+use tessel_core::texture::{Filter, Sampler, Wrap};
 use tessel_tests::harness::{self, Camera, Object};
 
 const W: u32 = 48;

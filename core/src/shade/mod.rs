@@ -14,6 +14,7 @@ pub mod interp;
 pub mod light;
 pub mod maps;
 pub mod program;
+pub mod project;
 
 pub use maps::Maps;
 pub use program::Program;

@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use super::super::convert;
 use crate::assets::Assets;
 use crate::decode::gltf::GltfTextureRef;
 use crate::decode::image::decode_image;
@@ -69,7 +70,7 @@ impl<'s> MapTable<'s> {
     /// the first time), and its sampler.
     pub(super) fn bind(&mut self, t: &scene::TextureRef) -> Result<TextureBinding> {
         let usage = if t.data { Usage::Data } else { Usage::Color };
-        let sampler = Sampler::from(t);
+        let sampler = convert::sampler(t);
         let key = (t.map.clone(), t.data);
         let k = match self.index.get(&key) {
             Some(&k) => k,
@@ -90,8 +91,8 @@ impl<'s> MapTable<'s> {
                         }
                         e => e,
                     })?
-                } else if let Some(def) = self.scene.maps.get(&t.map) {
-                    procedural::generate(def, usage)
+                } else if let Some(def) = self.scene.maps.get(&t.map).and_then(convert::procedural) {
+                    procedural::generate(&def, usage)
                 } else {
                     let bytes = self
                         .assets
