@@ -32,6 +32,9 @@ pub mod scene;
 pub mod shade;
 pub mod texture;
 
+#[cfg(test)]
+mod test_rng;
+
 pub use assets::Assets;
 pub use cancel::Cancel;
 pub use error::{Error, Result};

@@ -66,9 +66,17 @@ pub fn exr(img: &RgbaImage) -> Result<Vec<u8>> {
         (c[0], c[1], c[2], c[3])
     });
     let image = Image::from_channels((img.width as usize, img.height as usize), channels);
+    exr_bytes(image.write())
+}
+
+/// The bytes of an EXR image to write, encoded on this thread.
+fn exr_bytes<'i, L, F>(write: exr::image::write::WriteImageWithOptions<'i, L, F>) -> Result<Vec<u8>>
+where
+    L: exr::image::write::layers::WritableLayers<'i>,
+    F: FnMut(f64),
+{
     let mut buf = Cursor::new(Vec::new());
-    image
-        .write()
+    write
         .non_parallel()
         .to_buffered(&mut buf)
         .map_err(|e| CoreError::Internal(format!("EXR encoder: {e}")))?;
@@ -86,11 +94,5 @@ pub fn depth_exr(d: &DepthImage) -> Result<Vec<u8>> {
         Encoding::FAST_LOSSLESS,
         AnyChannels::sort(vec![channel].into()),
     ));
-    let mut buf = Cursor::new(Vec::new());
-    image
-        .write()
-        .non_parallel()
-        .to_buffered(&mut buf)
-        .map_err(|e| CoreError::Internal(format!("EXR encoder: {e}")))?;
-    Ok(buf.into_inner())
+    exr_bytes(image.write())
 }

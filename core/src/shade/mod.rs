@@ -113,6 +113,30 @@ pub struct Surface<'a> {
     pub first_id: u32,
 }
 
+impl Surface<'_> {
+    /// The lit programs' geometry stage: the world position of the point of triangle `idx`
+    /// with weights `wp`, and its shading normal (the vertex normals with weights `wv`, turned
+    /// to the side the point is seen from: `front` if the triangle faces the view). A perturbed
+    /// normal (a bump map) is a step of this stage.
+    #[inline(always)]
+    pub(crate) fn point_and_normal(
+        &self,
+        idx: [usize; 3],
+        wp: [f32; 3],
+        wv: [f32; 3],
+        front: bool,
+    ) -> (Vec3, Vec3) {
+        let p = self.model.transform_point3(lerp3(&self.mesh.positions, idx, wp));
+        let mut n = (self.normal_matrix * lerp3(&self.mesh.normals, idx, wv)).normalize_or(Vec3::Y);
+        // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
+        // front faces are clockwise on screen.
+        if front == self.mirrored {
+            n = -n;
+        }
+        (p, n)
+    }
+}
+
 /// Everything constant across a pass.
 #[derive(Debug, Clone)]
 pub struct ShadeContext<'a> {

@@ -102,11 +102,7 @@ mod tests {
             eprintln!("no AVX2 on this CPU: its kernel is never used, nothing to compare");
             return;
         }
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::lcg_signed(11);
         // The rows this comparison had when it ended the texture kernels' test, after 4003
         // lookups of seven draws each: the same generator, advanced as far.
         for _ in 0..4003 * 7 {

@@ -72,26 +72,14 @@ fn convert(img: DynamicImage, usage: Usage) -> Vec<[f32; 4]> {
     };
     let a16 = |v: u16| f32::from(v) / 65535.0;
     match img {
-        DynamicImage::ImageLuma8(b) => b.as_raw().iter().map(|&g| grey(c8(g), 1.0)).collect(),
-        DynamicImage::ImageLumaA8(b) => {
-            b.as_raw().chunks_exact(2).map(|p| grey(c8(p[0]), a8(p[1]))).collect()
-        }
-        DynamicImage::ImageRgb8(b) => {
-            b.as_raw().chunks_exact(3).map(|p| [c8(p[0]), c8(p[1]), c8(p[2]), 1.0]).collect()
-        }
-        DynamicImage::ImageRgba8(b) => {
-            b.as_raw().chunks_exact(4).map(|p| [c8(p[0]), c8(p[1]), c8(p[2]), a8(p[3])]).collect()
-        }
-        DynamicImage::ImageLuma16(b) => b.as_raw().iter().map(|&g| grey(c16(g), 1.0)).collect(),
-        DynamicImage::ImageLumaA16(b) => {
-            b.as_raw().chunks_exact(2).map(|p| grey(c16(p[0]), a16(p[1]))).collect()
-        }
-        DynamicImage::ImageRgb16(b) => {
-            b.as_raw().chunks_exact(3).map(|p| [c16(p[0]), c16(p[1]), c16(p[2]), 1.0]).collect()
-        }
-        DynamicImage::ImageRgba16(b) => {
-            b.as_raw().chunks_exact(4).map(|p| [c16(p[0]), c16(p[1]), c16(p[2]), a16(p[3])]).collect()
-        }
+        DynamicImage::ImageLuma8(b) => texels(b.as_raw(), 1, c8, a8),
+        DynamicImage::ImageLumaA8(b) => texels(b.as_raw(), 2, c8, a8),
+        DynamicImage::ImageRgb8(b) => texels(b.as_raw(), 3, c8, a8),
+        DynamicImage::ImageRgba8(b) => texels(b.as_raw(), 4, c8, a8),
+        DynamicImage::ImageLuma16(b) => texels(b.as_raw(), 1, c16, a16),
+        DynamicImage::ImageLumaA16(b) => texels(b.as_raw(), 2, c16, a16),
+        DynamicImage::ImageRgb16(b) => texels(b.as_raw(), 3, c16, a16),
+        DynamicImage::ImageRgba16(b) => texels(b.as_raw(), 4, c16, a16),
         // Float images (not produced by the PNG or JPEG decoders) are linear already.
         other => other
             .into_rgba32f()
@@ -99,6 +87,18 @@ fn convert(img: DynamicImage, usage: Usage) -> Vec<[f32; 4]> {
             .chunks_exact(4)
             .map(|p| sanitize([p[0], p[1], p[2], p[3]]))
             .collect(),
+    }
+}
+
+/// Texels from `raw` samples of `channels` per pixel (grey, grey and alpha, RGB or RGBA),
+/// colour through `c` and alpha through `a` (opaque without an alpha channel).
+fn texels<T: Copy>(raw: &[T], channels: usize, c: impl Fn(T) -> f32, a: impl Fn(T) -> f32) -> Vec<[f32; 4]> {
+    let px = raw.chunks_exact(channels);
+    match channels {
+        1 => px.map(|p| grey(c(p[0]), 1.0)).collect(),
+        2 => px.map(|p| grey(c(p[0]), a(p[1]))).collect(),
+        3 => px.map(|p| [c(p[0]), c(p[1]), c(p[2]), 1.0]).collect(),
+        _ => px.map(|p| [c(p[0]), c(p[1]), c(p[2]), a(p[3])]).collect(),
     }
 }
 

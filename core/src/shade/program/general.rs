@@ -117,35 +117,13 @@ impl ShadeContext<'_> {
         let rgb = if m.unlit {
             base.truncate()
         } else {
-            let (p, n) = self.surface_point(s, idx, setup, [x, y], weights());
+            let wv = weights();
+            // Position is never flat: lighting needs where the sample really is.
+            let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
+            let (p, n) = s.point_and_normal(idx, wp, wv, setup.front);
             self.light(s, p, n, base.truncate()) + emitted
         };
         premultiply(rgb.extend(base.w), m.alpha_mode)
-    }
-
-    /// The lit programs' geometry stage: the sample's world position and shading normal (the
-    /// interpolated vertex normal, turned to the side the sample is seen from), from its
-    /// weights `wv`. A perturbed normal (a bump map) is a step of this stage.
-    #[inline(always)]
-    fn surface_point(
-        &self,
-        s: &Surface<'_>,
-        idx: [usize; 3],
-        setup: &TriSetup,
-        [x, y]: [f64; 2],
-        wv: [f32; 3],
-    ) -> (Vec3, Vec3) {
-        let mesh = s.mesh;
-        // Position is never flat: lighting needs where the sample really is.
-        let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
-        let p = s.model.transform_point3(lerp3(&mesh.positions, idx, wp));
-        let mut n = (s.normal_matrix * lerp3(&mesh.normals, idx, wv)).normalize_or(Vec3::Y);
-        // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
-        // front faces are clockwise on screen.
-        if setup.front == s.mirrored {
-            n = -n;
-        }
-        (p, n)
     }
 
     /// The lit programs' lighting stage: Blinn-Phong of `albedo` at world point `p` with normal

@@ -149,34 +149,26 @@ impl Texture {
         if repeat && let Some(mut chain) = FixedChain::new(self) {
             #[cfg(target_arch = "x86_64")]
             if avx2::available() {
-                // The kernel writes every value: resized, not cleared, so only lengths `out`
-                // never had are filled first.
-                out.resize(lookups.len(), [0.0; 4]);
                 // SAFETY: the CPU has AVX2 (checked at run time).
-                unsafe { avx2::trilinear_fixed_many(self, &mut chain, lookups, out) };
+                kernel_fills(out, lookups.len(), |o| unsafe {
+                    avx2::trilinear_fixed_many(self, &mut chain, lookups, o)
+                });
                 return;
             }
-            out.clear();
-            out.extend(lookups.iter().map(|l| self.trilinear_fixed(&mut chain, l)));
-            return;
+            return refill(out, lookups.iter().map(|l| self.trilinear_fixed(&mut chain, l)));
         }
         let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
-            out.clear();
-            out.extend(lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
-            return;
+            return refill(out, lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
         };
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
-            // The kernel writes every value: resized, not cleared, so only lengths `out` never
-            // had are filled first.
-            out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
-            unsafe { avx2::trilinear_many(self, &mut chain, lookups, out) };
+            kernel_fills(out, lookups.len(), |o| unsafe {
+                avx2::trilinear_many(self, &mut chain, lookups, o)
+            });
             return;
         }
-        out.clear();
-        out.reserve(lookups.len());
-        out.extend(lookups.iter().map(|l| self.trilinear_masked(&mut chain, l)));
+        refill(out, lookups.iter().map(|l| self.trilinear_masked(&mut chain, l)));
     }
 
     /// [`Texture::anisotropic`] for each lookup, into `out`: through a [`MaskedChain`] (levels
@@ -195,14 +187,31 @@ impl Texture {
         let max_probes = max_probes.clamp(1, Sampler::MAX_ANISOTROPY);
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
-            // As in `trilinear_many`: every value is written.
-            out.resize(lookups.len(), [0.0; 4]);
             // SAFETY: the CPU has AVX2 (checked at run time).
-            unsafe { avx2::anisotropic_many(self, &mut chain, lookups, max_probes, out) };
+            let kernel = |o: &mut [[f32; 4]]| unsafe {
+                avx2::anisotropic_many(self, &mut chain, lookups, max_probes, o)
+            };
+            kernel_fills(out, lookups.len(), kernel);
             return;
         }
         out.clear();
         out.reserve(lookups.len());
         out.extend(lookups.iter().map(|l| self.anisotropic_masked(&mut chain, l, max_probes)));
     }
+}
+
+/// `out` as `n` values written by `kernel`, which writes every one: resized, not cleared, so
+/// only lengths `out` never had are filled first.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn kernel_fills(out: &mut Vec<[f32; 4]>, n: usize, kernel: impl FnOnce(&mut [[f32; 4]])) {
+    out.resize(n, [0.0; 4]);
+    kernel(out);
+}
+
+/// `out` as exactly `values` (an iterator of known length: one allocation at most).
+#[inline(always)]
+fn refill(out: &mut Vec<[f32; 4]>, values: impl Iterator<Item = [f32; 4]>) {
+    out.clear();
+    out.extend(values);
 }

@@ -57,17 +57,21 @@ pub(super) fn fetch(level: &Level, x: i64, y: i64, mode: Wraps) -> [f32; 4] {
     level.texels.get(i).copied().unwrap_or([0.0; 4])
 }
 
+/// Whether `level` repeats along both axes with power-of-two sides, so that a texel index
+/// wraps by a mask.
+#[inline(always)]
+fn repeats_pow2(level: &Level, mode: Wraps) -> bool {
+    mode.u == Wrap::Repeat
+        && mode.v == Wrap::Repeat
+        && level.width.is_power_of_two()
+        && level.height.is_power_of_two()
+}
+
 /// GL NEAREST in one level.
 #[inline(always)]
 pub fn nearest(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
     let mode = mode.into();
-    if mode.u == Wrap::Repeat
-        && mode.v == Wrap::Repeat
-        && level.width.is_power_of_two()
-        && level.height.is_power_of_two()
-        && u.abs() < 4_194_304.0
-        && v.abs() < 4_194_304.0
-    {
+    if repeats_pow2(level, mode) && u.abs() < 4_194_304.0 && v.abs() < 4_194_304.0 {
         // As in `bilinear_repeat_pow2`: reduced into [0, 1], floored, wrapped by a mask.
         let (w, h) = (level.width, level.height);
         let ix = int_small(floor_small((u - floor_small(u)) * w as f32)) & (w as i32 - 1);
@@ -83,10 +87,7 @@ pub fn nearest(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4
 #[inline(always)]
 pub fn bilinear(level: &Level, u: f32, v: f32, mode: impl Into<Wraps>) -> [f32; 4] {
     let mode = mode.into();
-    if mode.u == Wrap::Repeat
-        && mode.v == Wrap::Repeat
-        && level.width.is_power_of_two()
-        && level.height.is_power_of_two()
+    if repeats_pow2(level, mode)
         && let Some(c) = bilinear_repeat_pow2(level, u, v)
     {
         return c;

@@ -178,13 +178,7 @@ fn bilinear_on_2x2_and_4x4() {
 
 #[test]
 fn the_power_of_two_repeat_paths_are_the_general_ones_bit_for_bit() {
-    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        rng
-    };
+    let mut next = crate::test_rng::xorshift(0x9e37_79b9_7f4a_7c15);
     for (w, h) in [(1u32, 1u32), (2, 8), (16, 4), (64, 64)] {
         let texels = (0..w * h).map(|i| [i as f32, (i * 7 % 13) as f32, 0.5, 1.0]).collect();
         let level = Level { width: w, height: h, texels };
@@ -299,13 +293,8 @@ fn non_finite_input_never_gives_nan_or_panics() {
 /// A checker of `n` × `n` texels with checks of `c` texels, and its mip chain.
 #[test]
 fn the_anisotropic_fast_paths_are_the_general_one_to_rounding() {
-    let mut rng = 0x2545_f491_4f6c_dd1du64;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut bits = crate::test_rng::xorshift(0x2545_f491_4f6c_dd1d);
+    let mut next = || (bits() >> 40) as f32 / (1u64 << 24) as f32;
     let mut t = checker(64, 4);
     // Texels that differ everywhere, so every weight shows.
     for (i, c) in t.levels[0].texels.iter_mut().enumerate() {
@@ -338,11 +327,7 @@ fn the_anisotropic_fast_paths_are_the_general_one_to_rounding() {
 fn the_sse2_kernels_are_the_scalar_ones_bit_for_bit() {
     let t = checker(64, 4);
     let (a, b) = (MaskedLevel::new(&t.levels[2]).unwrap(), MaskedLevel::new(&t.levels[3]).unwrap());
-    let mut seed = 11u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-    };
+    let mut rnd = crate::test_rng::lcg_signed(11);
     for _ in 0..20_000 {
         let uv = Vec2::new(rnd() * 300.0, rnd() * 300.0);
         assert_eq!(
@@ -367,11 +352,7 @@ fn the_batched_paths_are_the_single_lookups_bit_for_bit() {
     let base = checker(64, 4).levels.swap_remove(0);
     let mut t = Texture::from_level(base);
     t.mips_on_demand();
-    let mut seed = 7u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-    };
+    let mut rnd = crate::test_rng::lcg_signed(7);
     let lookups: Vec<Lookup> = (0..5000)
         .map(|_| {
             let uv = Vec2::new(rnd() * 60.0, rnd() * 60.0);
@@ -402,11 +383,7 @@ fn the_avx2_kernels_are_the_scalar_paths_bit_for_bit() {
         eprintln!("no AVX2 on this CPU: its kernels are never used, nothing to compare");
         return;
     }
-    let mut seed = 11u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-    };
+    let mut rnd = crate::test_rng::lcg_signed(11);
     // Trilinear: coordinates up to ±60 repeats with some past the masked range or NaN,
     // footprints from magnified to 1:1000 with some zero, NaN or infinite; a length that is
     // not a multiple of eight; an on-demand chain resolved level by level as lookups need it.
@@ -480,11 +457,7 @@ fn the_15_bit_trilinear_filter_is_the_float_one_within_its_bound() {
     // Random values in [0, 1] (no texel sits on a 15-bit step), random footprints from
     // magnified to 1:300: every channel within 2·10⁻⁴ of the float filter, about three
     // 15-bit steps (quantized texels, truncated weights and three rounded lerps).
-    let mut seed = 5u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rnd = crate::test_rng::lcg(5);
     let texels = (0..128 * 64).map(|_| [rnd(), rnd(), rnd(), rnd()]).collect();
     let mut t = Texture::from_texels(128, 64, texels).unwrap();
     t.mips_on_demand();
@@ -563,12 +536,17 @@ fn checker(n: u32, c: u32) -> Texture {
     t
 }
 
+/// An anisotropic sampler of 16 probes and a trilinear one, both repeating.
+fn aniso16_and_trilinear() -> (Sampler, Sampler) {
+    let aniso =
+        Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, wrap_v: Wrap::Repeat, anisotropy: 16 };
+    (aniso, s(Filter::Trilinear, Wrap::Repeat))
+}
+
 #[test]
 fn anisotropic_is_the_box_filter_under_magnification_and_no_worse_than_trilinear() {
     let t = checker(64, 4);
-    let aniso =
-        Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, wrap_v: Wrap::Repeat, anisotropy: 16 };
-    let tri = s(Filter::Trilinear, Wrap::Repeat);
+    let (aniso, tri) = aniso16_and_trilinear();
     let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
     for scale in [0.1f32, 0.3, 0.7, 2.7, 6.0] {
         let r = scale / 64.0;
@@ -627,9 +605,7 @@ fn rmse_against_box(t: &Texture, sampler: &Sampler, dx: Vec2, dy: Vec2) -> f64 {
 fn anisotropic_beats_trilinear_on_a_16_to_1_footprint() {
     // 128² checker of 16-texel checks: the nearest reconstruction is the ideal checker.
     let t = checker(128, 16);
-    let aniso =
-        Sampler { filter: Filter::Anisotropic, wrap: Wrap::Repeat, wrap_v: Wrap::Repeat, anisotropy: 16 };
-    let tri = s(Filter::Trilinear, Wrap::Repeat);
+    let (aniso, tri) = aniso16_and_trilinear();
     // 16 texels along u, 1 along v; then the same footprint rotated by 35°.
     let (c, sn) = (35f32.to_radians().cos(), 35f32.to_radians().sin());
     for (dx, dy) in [

@@ -124,28 +124,24 @@ fn fixed_corners(
 /// `vpshufb` as written: the compiler sees through the intrinsic and, knowing the operand is a
 /// broadcast, rewrites one byte shuffle as two or three word and lane shuffles, which compete
 /// for the same execution port.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn shuffle_bytes(a: __m256i, pattern: __m256i) -> __m256i {
-    let out;
-    // SAFETY: one AVX2 instruction on registers (the CPU has AVX2: this function's feature).
-    unsafe {
-        std::arch::asm!("vpshufb {o}, {a}, {p}", o = lateout(ymm_reg) out, a = in(ymm_reg) a, p = in(ymm_reg) pattern, options(pure, nomem, nostack, preserves_flags));
-    }
-    out
+macro_rules! vpshufb {
+    ($name:ident, $t:ty, $reg:ident, $doc:literal) => {
+        #[doc = $doc]
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn $name(a: $t, pattern: $t) -> $t {
+            let out;
+            // SAFETY: one AVX2 instruction on registers (the CPU has AVX2: this function's
+            // feature).
+            unsafe {
+                std::arch::asm!("vpshufb {o}, {a}, {p}", o = lateout($reg) out, a = in($reg) a, p = in($reg) pattern, options(pure, nomem, nostack, preserves_flags));
+            }
+            out
+        }
+    };
 }
-
-/// [`shuffle_bytes`] on 16 bytes.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn shuffle_bytes128(a: __m128i, pattern: __m128i) -> __m128i {
-    let out;
-    // SAFETY: one AVX instruction on registers.
-    unsafe {
-        std::arch::asm!("vpshufb {o}, {a}, {p}", o = lateout(xmm_reg) out, a = in(xmm_reg) a, p = in(xmm_reg) pattern, options(pure, nomem, nostack, preserves_flags));
-    }
-    out
-}
+vpshufb!(shuffle_bytes, __m256i, ymm_reg, "`vpshufb` on 32 bytes.");
+vpshufb!(shuffle_bytes128, __m128i, xmm_reg, "[`shuffle_bytes`] on 16 bytes.");
 
 /// [`Texture::trilinear_many`] through the 15-bit copy of `chain`, eight lookups at a time,
 /// into `dst` (as long as `lookups`): the level of detail and the addressing on eight lanes as
