@@ -299,7 +299,6 @@ fn unsupported_lists_the_examples_features() {
             "/lights/0/directional/shadow",
             "/environment",
             "/materials/mirror/reflection",
-            "/materials/orange/bump",
             "/materials/rock/displacement",
         ]
     );

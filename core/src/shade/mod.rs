@@ -10,12 +10,14 @@
 //! tile and triangle. What a sample computes is its surface's [`Program`], chosen once in
 //! prepare; each program's kernel is a file of [`program`].
 
+pub mod bump;
 pub mod interp;
 pub mod light;
 pub mod maps;
 pub mod program;
 pub mod project;
 
+pub use bump::{BumpKind, BumpMap};
 pub use maps::Maps;
 pub use program::Program;
 
@@ -60,6 +62,8 @@ pub struct MaterialMaps {
     pub color: Option<TextureBinding>,
     /// A colour map multiplying [`SurfaceMaterial::emissive`].
     pub emission: Option<TextureBinding>,
+    /// A bump map perturbing the shading normal of a lit surface.
+    pub bump: Option<BumpMap>,
 }
 
 /// How a surface's alpha (material × texture × vertex colour) becomes coverage (glTF's
@@ -115,9 +119,9 @@ pub struct Surface<'a> {
 
 impl Surface<'_> {
     /// The lit programs' geometry stage: the world position of the point of triangle `idx`
-    /// with weights `wp`, and its shading normal (the vertex normals with weights `wv`, turned
-    /// to the side the point is seen from: `front` if the triangle faces the view). A perturbed
-    /// normal (a bump map) is a step of this stage.
+    /// with weights `wp`, and its shading normal (the vertex normals with weights `wv`, through
+    /// `bump` in object space, turned to the side the point is seen from: `front` if the
+    /// triangle faces the view).
     #[inline(always)]
     pub(crate) fn point_and_normal(
         &self,
@@ -125,9 +129,10 @@ impl Surface<'_> {
         wp: [f32; 3],
         wv: [f32; 3],
         front: bool,
+        bump: impl FnOnce(Vec3) -> Vec3,
     ) -> (Vec3, Vec3) {
         let p = self.model.transform_point3(lerp3(&self.mesh.positions, idx, wp));
-        let mut n = (self.normal_matrix * lerp3(&self.mesh.normals, idx, wv)).normalize_or(Vec3::Y);
+        let mut n = (self.normal_matrix * bump(lerp3(&self.mesh.normals, idx, wv))).normalize_or(Vec3::Y);
         // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
         // front faces are clockwise on screen.
         if front == self.mirrored {

@@ -322,19 +322,9 @@ fn model_warnings(root: &json::Root) -> Vec<String> {
     if not_triangles > 0 {
         out.push(format!("has {not_triangles} point or line primitive(s), which Tessel does not draw"));
     }
-    for (what, n) in [
-        (
-            "normal map(s) (normalTexture), which Tessel does not apply yet",
-            root.materials.iter().filter(|m| m.normal_texture.is_some()).count(),
-        ),
-        (
-            "occlusion map(s) (occlusionTexture), which Tessel ignores",
-            root.materials.iter().filter(|m| m.occlusion_texture.is_some()).count(),
-        ),
-    ] {
-        if n > 0 {
-            out.push(format!("has {n} {what}"));
-        }
+    let occlusion = root.materials.iter().filter(|m| m.occlusion_texture.is_some()).count();
+    if occlusion > 0 {
+        out.push(format!("has {occlusion} occlusion map(s) (occlusionTexture), which Tessel ignores"));
     }
     out
 }

@@ -9,42 +9,58 @@ use super::super::convert;
 use super::maps::MapTable;
 use crate::cancel::Cancel;
 use crate::error::{Error, Result};
-use crate::scene::{self, Scene};
-use crate::shade::{AlphaMode, MaterialMaps, SurfaceMaterial, TextureBinding};
+use crate::scene::{self, BumpSource, Scene};
+use crate::shade::{AlphaMode, BumpKind, BumpMap, MaterialMaps, SurfaceMaterial};
 
-/// The colour-map binding of every material that an object `drawn` accepts uses, by name
-/// (`None` for a material without a map). Only these materials' maps are decoded.
+/// The maps of every material that an object `drawn` accepts uses, by name, bound. Only these
+/// materials' maps are decoded.
 pub(super) fn bind_used<'s>(
     scene: &'s Scene,
     drawn: impl Fn(&scene::Object) -> bool,
     maps: &mut MapTable<'_>,
     cancel: &Cancel,
-) -> Result<BTreeMap<&'s str, Option<TextureBinding>>> {
+) -> Result<BTreeMap<&'s str, MaterialMaps>> {
     let mut bound = BTreeMap::new();
     for (name, m) in &scene.materials {
         if !scene.objects.iter().filter(|o| drawn(o)).any(|o| o.material.as_deref() == Some(name.as_str())) {
             continue;
         }
         cancel.check()?;
-        let binding = match &m.texture {
+        let color = match &m.texture {
             Some(t) => {
                 Some(maps.bind(t).map_err(|e| with_pointer(e, &format!("/materials/{name}/texture/map")))?)
             }
             None => None,
         };
-        bound.insert(name.as_str(), binding);
+        // A bump of scale 0 changes nothing: no map is read for it.
+        let bump = match (&m.bump, m.bump.as_ref().and_then(scene::Bump::source)) {
+            (Some(b), Some(source)) if b.scale != 0.0 && !m.unlit => {
+                let (kind, map, key) = match source {
+                    BumpSource::Height(n) => (BumpKind::Height, n, "height"),
+                    BumpSource::Vectors(n) => (BumpKind::Vectors, n, "vectors"),
+                    BumpSource::Normal(n) => (BumpKind::Normal, n, "normal"),
+                };
+                let t = scene::TextureRef {
+                    map: map.to_owned(),
+                    filter: b.filter,
+                    wrap: b.wrap,
+                    anisotropy: 16,
+                    data: true,
+                };
+                let map =
+                    maps.bind(&t).map_err(|e| with_pointer(e, &format!("/materials/{name}/bump/{key}")))?;
+                Some(BumpMap { kind, map, scale: b.scale })
+            }
+            _ => None,
+        };
+        bound.insert(name.as_str(), MaterialMaps { color, emission: None, bump });
     }
     Ok(bound)
 }
 
 /// A scene material's shading parameters, its colour times `tint` and its alpha times `alpha`
-/// (a glTF base colour factor), reading `texture`.
-pub(super) fn surface(
-    m: &scene::Material,
-    tint: Vec3,
-    alpha: f32,
-    texture: Option<TextureBinding>,
-) -> SurfaceMaterial {
+/// (a glTF base colour factor), reading `maps`.
+pub(super) fn surface(m: &scene::Material, tint: Vec3, alpha: f32, maps: MaterialMaps) -> SurfaceMaterial {
     SurfaceMaterial {
         color: convert::vec3(m.color) * tint,
         alpha: m.alpha * alpha,
@@ -53,7 +69,7 @@ pub(super) fn surface(
         unlit: m.unlit,
         emissive: Vec3::ZERO,
         alpha_mode: AlphaMode::Blend,
-        maps: MaterialMaps { color: texture, emission: None },
+        maps,
     }
 }
 

@@ -19,11 +19,11 @@ use crate::geometry::{Mesh, primitives};
 use crate::limits::Limits;
 use crate::raster::Cull;
 use crate::scene::{self, MeshSource, Scene};
-use crate::shade::{Program, SurfaceMaterial, TextureBinding};
+use crate::shade::{BumpKind, BumpMap, MaterialMaps, Program, SurfaceMaterial};
 
 /// A decoded glTF file: each primitive's mesh (shared by every object using the file), its
-/// material, its node transform, and its colour and emission maps' bindings.
-type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, [Option<TextureBinding>; 2])>;
+/// material, its node transform, and its maps' bindings.
+type ImportedModel = Vec<(Arc<Mesh>, GltfMaterial, Mat4, MaterialMaps)>;
 
 /// What the models step gives.
 pub(super) struct Models {
@@ -41,8 +41,8 @@ pub(super) struct ModelInputs<'s, 'b> {
     pub assets: &'s Assets,
     pub limits: &'s Limits,
     pub cancel: &'s Cancel,
-    /// The colour-map binding of each used scene material ([`super::materials::bind_used`]).
-    pub bound: &'b BTreeMap<&'s str, Option<TextureBinding>>,
+    /// The maps of each used scene material ([`super::materials::bind_used`]).
+    pub bound: &'b BTreeMap<&'s str, MaterialMaps>,
 }
 
 /// Builds the drawables of every object `drawn` accepts, adding glTF images to `maps`.
@@ -65,7 +65,7 @@ pub(super) fn build(
         let pointer = format!("/objects/{i}");
         let model = obj.transform.matrix();
         let scene_material = obj.material.as_ref().and_then(|m| scene.materials.get(m));
-        let texture = obj.material.as_deref().and_then(|m| bound.get(m).copied().flatten());
+        let scene_maps = obj.material.as_deref().and_then(|m| bound.get(m).copied()).unwrap_or_default();
         let mut placed: Vec<(Arc<Mesh>, Mat4, SurfaceMaterial, Cull)> = Vec::new();
         if let Some(src) = &obj.mesh {
             let mesh = match src {
@@ -74,7 +74,12 @@ pub(super) fn build(
                 MeshSource::Box(b) => primitives::cuboid(b.size),
             };
             let m = scene_material.cloned().unwrap_or_default();
-            placed.push((Arc::new(mesh), model, surface(&m, Vec3::ONE, 1.0, texture), convert::cull(m.cull)));
+            placed.push((
+                Arc::new(mesh),
+                model,
+                surface(&m, Vec3::ONE, 1.0, scene_maps),
+                convert::cull(m.cull),
+            ));
         } else if let Some(name) = &obj.gltf {
             let prims = match gltf_cache.get(name.as_str()) {
                 Some(p) => p.clone(),
@@ -92,11 +97,23 @@ pub(super) fn build(
                         .primitives
                         .into_iter()
                         .map(|p| {
-                            let mut bind =
-                                |t: Option<GltfTextureRef>| t.map(|t| gltf_binding(maps, first, t));
-                            let textures =
-                                [bind(p.material.base_color_texture), bind(p.material.emissive_texture)];
-                            (Arc::new(p.mesh), p.material, p.transform, textures)
+                            let mut bind = |t: GltfTextureRef| gltf_binding(maps, first, t);
+                            let color = p.material.base_color_texture.map(&mut bind);
+                            let emission = p.material.emissive_texture.map(&mut bind);
+                            // A normal map of scale 0 changes nothing: not bound.
+                            let normal =
+                                p.material.normal_texture.filter(|t| t.scale != 0.0 && !p.material.unlit);
+                            let bump = normal.map(|t| BumpMap {
+                                kind: BumpKind::Normal,
+                                map: bind(t),
+                                scale: t.scale,
+                            });
+                            (
+                                Arc::new(p.mesh),
+                                p.material,
+                                p.transform,
+                                MaterialMaps { color, emission, bump },
+                            )
                         })
                         .collect();
                     let prims = Arc::new(prims);
@@ -104,15 +121,15 @@ pub(super) fn build(
                     prims
                 }
             };
-            for (mesh, gm, transform, [gltf_texture, emissive_texture]) in prims.iter() {
+            for (mesh, gm, transform, gltf_maps) in prims.iter() {
                 let (m, c) = match scene_material {
                     // A scene material replaces the file's.
-                    Some(m) => (surface(m, Vec3::ONE, 1.0, texture), convert::cull(m.cull)),
+                    Some(m) => (surface(m, Vec3::ONE, 1.0, scene_maps), convert::cull(m.cull)),
                     None => {
                         let base = scene::Material { unlit: gm.unlit, ..Default::default() };
                         let c = if gm.double_sided { Cull::None } else { Cull::Back };
-                        let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_texture);
-                        (m.emissive, m.maps.emission) = (gm.emissive, *emissive_texture);
+                        let mut m = surface(&base, gm.base_color.truncate(), gm.base_color.w, *gltf_maps);
+                        m.emissive = gm.emissive;
                         m.alpha_mode = convert::alpha_mode(gm.alpha_mode);
                         (m, c)
                     }

@@ -8,7 +8,8 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::super::interp::{self, Mode, Plane2, TriSetup};
+use super::super::bump::BumpAt;
+use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
 use super::super::light::{SurfaceParams, blinn_phong};
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
 use crate::geometry::Mesh;
@@ -42,22 +43,29 @@ impl ShadeContext<'_> {
     ) -> [f32; 4] {
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
-        // An emission map is looked up at the sample's footprint, computed once for both maps.
+        // An emission or bump map is looked up at the sample's footprint, computed once for all
+        // of its maps.
         let emission_map = m.maps.emission.filter(|_| m.emissive != Vec3::ZERO && !m.unlit);
-        let footprint = emission_map.map(|_| setup.weights_with_derivatives(self.mode, x, y, step));
+        let bump = m.maps.bump.filter(|_| !m.unlit);
+        let footprint = (emission_map.is_some() || bump.is_some())
+            .then(|| setup.weights_with_derivatives(self.mode, x, y, step));
+        let at = |g: &Gradient| BumpAt { idx, g: *g, step };
         let emitted = match (emission_map, &footprint) {
             (Some(e), Some(g)) => self
                 .lookup(s.mesh, idx, g, step, e)
                 .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate()),
             _ => m.emissive,
         };
-        let Some(t) = m.maps.color else { return self.finish(s, idx, setup, [x, y], base, None, emitted) };
+        let bumped = footprint.as_ref().filter(|_| bump.is_some()).map(at);
+        let Some(t) = m.maps.color else {
+            return self.finish(s, idx, setup, [x, y], base, None, emitted, bumped);
+        };
         if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
             if let Some(map) = self.maps.get(t.map) {
                 let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
-            return self.finish(s, idx, setup, [x, y], base, None, emitted);
+            return self.finish(s, idx, setup, [x, y], base, None, emitted, bumped);
         }
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
@@ -65,7 +73,8 @@ impl ShadeContext<'_> {
         if let Some(texel) = self.lookup(s.mesh, idx, &g, step, t) {
             base *= Vec4::from_array(texel);
         }
-        self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted)
+        let bumped = bump.map(|_| at(&g));
+        self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted, bumped)
     }
 
     /// The texel of `t` at a sample with weights and derivatives `g` (its coordinate set,
@@ -95,7 +104,8 @@ impl ShadeContext<'_> {
 
     /// The last stage of every lit program, once a sample's base colour (material × maps) is
     /// known: vertex colour, lighting (plus `emitted`), alpha mode. `wv` are the sample's
-    /// weights if the caller has them.
+    /// weights if the caller has them; `bumped` where its normal is bumped (the material's bump
+    /// map at the sample's footprint).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(in crate::shade) fn finish(
@@ -107,6 +117,7 @@ impl ShadeContext<'_> {
         mut base: Vec4,
         wv: Option<[f32; 3]>,
         emitted: Vec3,
+        bumped: Option<BumpAt>,
     ) -> [f32; 4] {
         let mesh = s.mesh;
         let m = &s.material;
@@ -120,7 +131,11 @@ impl ShadeContext<'_> {
             let wv = weights();
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
-            let (p, n) = s.point_and_normal(idx, wp, wv, setup.front);
+            let bump = |n: Vec3| match (&m.maps.bump, &bumped) {
+                (Some(b), Some(at)) => s.bumped(&self.maps, b, at, n),
+                _ => n,
+            };
+            let (p, n) = s.point_and_normal(idx, wp, wv, setup.front, bump);
             self.light(s, p, n, base.truncate()) + emitted
         };
         premultiply(rgb.extend(base.w), m.alpha_mode)

@@ -44,6 +44,10 @@ impl Program {
     pub fn of(material: &SurfaceMaterial, mesh: &Mesh) -> Program {
         let m = material;
         let colours = !mesh.colors.is_empty();
+        if m.maps.bump.is_some() && !m.unlit {
+            // The bump stage needs each sample's footprint: the general program.
+            return Program::General;
+        }
         match (m.maps.color, m.maps.emission) {
             (None, _) if m.unlit && colours => Program::VertexColour,
             // An emission map needs its own lookup per sample: the general program.

@@ -1,0 +1,190 @@
+//! The bump stage of the lit programs: a perturbed shading normal from a bump map.
+//!
+//! **Takes** a sample of a triangle (its weights and their screen derivatives, so the map is
+//! read at the sample's footprint), the interpolated object-space normal and the material's
+//! [`BumpMap`]; **gives** the perturbed object-space normal (not normalised), or the normal as
+//! it came wherever the perturbation is undefined (degenerate texture coordinates, a zero-area
+//! triangle, a zero-length tangent, a non-finite texel): never a NaN.
+//!
+//! * [`BumpKind::Height`] — Blinn's bump mapping. The surface moved by `b = scale · h(u, v)`
+//!   along its unit normal `n̂` has the normal `N' = P_u × P_v + b_u (n̂ × P_v) − b_v (n̂ × P_u)`
+//!   (dropping the products of `b` and its derivatives with the normal's own change), where
+//!   `P_u`, `P_v` are the triangle's surface derivatives (from its positions and texture
+//!   coordinates, constant over the triangle) and `b_u`, `b_v` the height's. The first term is
+//!   replaced by `|P_u × P_v| n̂` (the smooth shading normal, signed as the coordinates run), so
+//!   a flat height map gives back `n̂`. The derivatives are central differences of the map
+//!   filtered at the sample's own footprint (its filter and level of detail) over half the
+//!   footprint (at least half a texel), so a minified bump map is smoothed as its colour would
+//!   be rather than aliasing.
+//! * [`BumpKind::Vectors`] — `n̂ + scale · v`, `v = 2·rgb − 1` in object space.
+//! * [`BumpKind::Normal`] — a tangent-space normal map (glTF's convention: +Y is the
+//!   bitangent, `B = w · (n̂ × T)` with the tangent's handedness `w`):
+//!   `T·(scale·x) + B·(scale·y) + n̂·z`, `(x, y, z) = 2·rgb − 1`, the tangent the mesh's (or
+//!   `P_u` where it has none) made orthogonal to `n̂`.
+
+use glam::{Vec2, Vec3};
+
+use super::interp::Gradient;
+use super::{Maps, Surface, TextureBinding, lerp3};
+
+/// Which kind of bump map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BumpKind {
+    /// A scalar height map (its first channel).
+    Height,
+    /// A map of object-space vectors added to the normal.
+    Vectors,
+    /// A tangent-space normal map.
+    Normal,
+}
+
+/// A material's bump map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BumpMap {
+    /// What its texels mean.
+    pub kind: BumpKind,
+    /// The map and how it is read.
+    pub map: TextureBinding,
+    /// Strength: heights are multiplied by it, vectors too, a normal map's x and y too. A
+    /// scale of 0 is no bump map (prepare does not bind one).
+    pub scale: f32,
+}
+
+/// Where a bumped sample is: its triangle, weights and footprint.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BumpAt {
+    /// The triangle's vertex indices.
+    pub idx: [usize; 3],
+    /// Weights and their derivatives per NDC unit.
+    pub g: Gradient,
+    /// The sample spacing in NDC.
+    pub step: [f64; 2],
+}
+
+/// Texture coordinates of the bump map's set at the three vertices (transformed as the
+/// binding says), or `None` if the mesh has no such set.
+fn triangle_uvs(s: &Surface<'_>, t: &TextureBinding, idx: [usize; 3]) -> Option<[Vec2; 3]> {
+    let uvs = s.mesh.uv_set(t.uv_set);
+    let uv = |i: usize| {
+        let uv = *uvs.get(i)?;
+        Some(t.uv_transform.map_or(uv, |a| a.transform_point2(uv)))
+    };
+    Some([uv(idx[0])?, uv(idx[1])?, uv(idx[2])?])
+}
+
+/// The surface derivatives `(P_u, P_v)` of a triangle in object space, or `None` when its
+/// texture coordinates are degenerate (collinear) or it has no area.
+pub(crate) fn surface_derivatives(p: [Vec3; 3], uv: [Vec2; 3]) -> Option<(Vec3, Vec3)> {
+    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+    let (d1, d2) = (uv[1] - uv[0], uv[2] - uv[0]);
+    let det = d1.x * d2.y - d2.x * d1.y;
+    let (pu, pv) = ((e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det);
+    (det != 0.0 && pu.is_finite() && pv.is_finite() && pu.cross(pv).length_squared() > 0.0)
+        .then_some((pu, pv))
+}
+
+/// Blinn's perturbed normal for unit normal `n`, surface derivatives `pu`, `pv` and height
+/// derivatives `bu`, `bv` (see the module's docs), or `None` if it is not finite and non-zero.
+pub(crate) fn blinn(n: Vec3, pu: Vec3, pv: Vec3, bu: f32, bv: f32) -> Option<Vec3> {
+    let cross = pu.cross(pv);
+    let sign = if cross.dot(n) < 0.0 { -1.0 } else { 1.0 };
+    let out = cross.length() * n + sign * (bu * n.cross(pv) - bv * n.cross(pu));
+    (out.is_finite() && out.length_squared() > 0.0).then_some(out)
+}
+
+impl Surface<'_> {
+    /// The bumped object-space normal at `at` for the interpolated object-space normal `n`
+    /// (see the module's docs), reading `maps`.
+    #[inline(never)]
+    pub(crate) fn bumped(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3) -> Vec3 {
+        self.try_bump(maps, b, at, n).unwrap_or(n)
+    }
+
+    fn try_bump(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3) -> Option<Vec3> {
+        let map = maps.get(b.map.map)?;
+        let nn = n.try_normalize()?;
+        let tri = triangle_uvs(self, &b.map, at.idx)?;
+        let (g, step) = (&at.g, at.step);
+        let uv = lerp3(&tri, [0, 1, 2], g.w);
+        let dx = lerp3(&tri, [0, 1, 2], g.dx) * step[0] as f32;
+        let dy = lerp3(&tri, [0, 1, 2], g.dy) * step[1] as f32;
+        let sample = |uv: Vec2| map.sample(&b.map.sampler, uv, dx, dy);
+        let positions = &self.mesh.positions;
+        let p = [positions[at.idx[0]], positions[at.idx[1]], positions[at.idx[2]]];
+        let out = match b.kind {
+            BumpKind::Height => {
+                let (pu, pv) = surface_derivatives(p, tri)?;
+                let (w, h) = (map.width.max(1) as f32, map.height.max(1) as f32);
+                // Half the footprint along each axis, and at least half a texel.
+                let eu = (0.5 * dx.x.abs().max(dy.x.abs())).max(0.5 / w);
+                let ev = (0.5 * dx.y.abs().max(dy.y.abs())).max(0.5 / h);
+                let height = |uv: Vec2| sample(uv)[0];
+                let du = Vec2::new(eu, 0.0);
+                let dv = Vec2::new(0.0, ev);
+                let bu = b.scale * (height(uv + du) - height(uv - du)) / (2.0 * eu);
+                let bv = b.scale * (height(uv + dv) - height(uv - dv)) / (2.0 * ev);
+                blinn(nn, pu, pv, bu, bv)?
+            }
+            BumpKind::Vectors => {
+                let t = sample(uv);
+                nn + b.scale * Vec3::new(2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0)
+            }
+            BumpKind::Normal => {
+                let t = sample(uv);
+                let (x, y, z) = (2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0);
+                let (tangent, w) = match self.mesh.tangents.is_empty() {
+                    false => {
+                        let tg = &self.mesh.tangents;
+                        let t4 = lerp3(tg, at.idx, g.w);
+                        (t4.truncate(), if tg[at.idx[0]].w < 0.0 { -1.0 } else { 1.0 })
+                    }
+                    true => (surface_derivatives(p, tri)?.0, 1.0),
+                };
+                let tangent = (tangent - nn * nn.dot(tangent)).try_normalize()?;
+                let bitangent = w * nn.cross(tangent);
+                tangent * (b.scale * x) + bitangent * (b.scale * y) + nn * z
+            }
+        };
+        (out.is_finite() && out.length_squared() > 0.0).then_some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ramp_tilts_the_normal_as_the_displaced_plane_is_tilted() {
+        // The plane y = 0 with u = x / 2, v = z / 2: P_u = (2, 0, 0), P_v = (0, 0, 2). Moved by
+        // b = k·u, its height rises k per unit of u, so k / 2 per unit of x: normal (−k/2, 1, 0).
+        let p = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)];
+        let uv = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)];
+        let (pu, pv) = surface_derivatives(p, uv).unwrap();
+        assert_eq!((pu, pv), (Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)));
+        for k in [0.0f32, 0.3, -1.0, 5.0] {
+            let n = blinn(Vec3::Y, pu, pv, k, 0.0).unwrap().normalize();
+            let want = Vec3::new(-k / 2.0, 1.0, 0.0).normalize();
+            assert!((n - want).length() < 1e-6, "k {k}: {n} against {want}");
+            // Along v likewise, with the coordinates mirrored (v running the other way).
+            let mirrored = [uv[0], uv[1], Vec2::new(0.0, -1.0)];
+            let (pu, pv) = surface_derivatives(p, mirrored).unwrap();
+            let n = blinn(Vec3::Y, pu, pv, 0.0, k).unwrap().normalize();
+            let want = Vec3::new(0.0, 1.0, k / 2.0).normalize();
+            assert!((n - want).length() < 1e-6, "mirrored k {k}: {n} against {want}");
+        }
+    }
+
+    #[test]
+    fn degenerate_coordinates_and_triangles_have_no_derivatives() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Z];
+        let line = [Vec2::ZERO, Vec2::new(0.5, 0.5), Vec2::ONE];
+        assert_eq!(surface_derivatives(p, line), None);
+        let same = [Vec2::ONE; 3];
+        assert_eq!(surface_derivatives(p, same), None);
+        let flat = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        assert_eq!(surface_derivatives(flat, [Vec2::ZERO, Vec2::X, Vec2::Y]), None);
+        let nan = [Vec2::ZERO, Vec2::new(f32::NAN, 0.0), Vec2::Y];
+        assert_eq!(surface_derivatives(p, nan), None);
+        assert_eq!(blinn(Vec3::Y, Vec3::X, Vec3::Z, f32::INFINITY, 0.0), None);
+    }
+}

@@ -1,0 +1,164 @@
+//! Bump mapping end to end: a height ramp tilts a lit plane's normal as the displaced plane is
+//! tilted (against the analytic Lambert term), vector and normal maps that say "unchanged"
+//! leave the image as it was, scale 0 is exactly no bump, and no input makes a NaN.
+
+use serde_json::{Value, json};
+use tessel_core::image::RgbaImage;
+use tessel_core::output::encode;
+use tessel_core::{Assets, Cancel, Limits};
+
+const N: u32 = 64;
+
+/// A 2 × 2 plane at y = 0 seen from straight above, lit by one white directional light
+/// travelling along `light`, white and diffuse, with `bump` (if any) on its material.
+fn scene(light: [f32; 3], bump: Option<Value>, maps: Value) -> Value {
+    let mut material = json!({ "color": [1, 1, 1], "specular": 0, "cull": "none" });
+    if let Some(b) = bump {
+        material["bump"] = b;
+    }
+    json!({
+        "image": { "width": N, "height": N, "samples": 1, "encoding": "linear" },
+        "camera": { "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, -1], "fov_y": 60, "near": 0.1, "far": 10 },
+        "background": [0, 0, 0, 0],
+        "ambient": [0, 0, 0],
+        "lights": [ { "directional": { "direction": light, "color": [1, 1, 1], "intensity": 1 } } ],
+        "maps": maps,
+        "materials": { "m": material },
+        "objects": [ { "mesh": { "plane": { "size": [2, 2], "uv_scale": [1, 1] } }, "material": "m" } ]
+    })
+}
+
+fn ramp() -> Value {
+    json!({ "ramp": { "gradient": { "size": 64, "from": [0, 0, 0], "to": [1, 1, 1], "direction": "horizontal" } } })
+}
+
+fn render_with(doc: &Value, assets: &Assets) -> Vec<[f32; 4]> {
+    let bytes = serde_json::to_vec(doc).unwrap();
+    tessel_core::render_scene(&bytes, assets, &Limits::default(), &Cancel::new())
+        .expect("render")
+        .image
+        .pixels
+}
+
+fn render(doc: &Value) -> Vec<[f32; 4]> {
+    render_with(doc, &Assets::new())
+}
+
+/// The pixels of the image's middle 40 % along each axis (all on the plane, u and v within
+/// 0.15 to 0.85: away from the map's clamped edges).
+fn middle(px: &[[f32; 4]]) -> impl Iterator<Item = [f32; 4]> + '_ {
+    let lo = (N as f32 * 0.3) as usize;
+    let hi = (N as f32 * 0.7) as usize;
+    (lo..hi).flat_map(move |j| (lo..hi).map(move |i| px[j * N as usize + i]))
+}
+
+fn bits(px: &[[f32; 4]]) -> Vec<u32> {
+    px.iter().flat_map(|p| p.map(f32::to_bits)).collect()
+}
+
+#[test]
+fn a_height_ramp_tilts_the_lit_plane_as_the_displaced_plane_is_tilted() {
+    // Height k·u with u = (x + 1)/2: the displaced plane rises k/2 per unit of x, so its
+    // normal is (−k/2, 1, 0)/√(1 + k²/4). Lit from above-left (towards (1, 1, 0)/√2) and from
+    // straight above.
+    let cases = [[-1.0f32, -1.0, 0.0], [0.0, -1.0, 0.0], [1.0, -1.0, 0.0]];
+    for k in [0.25f32, 1.0, 3.0] {
+        for light in cases {
+            let bump = json!({ "height": "ramp", "scale": k, "filter": "bilinear", "wrap": "clamp" });
+            let img = render(&scene(light, Some(bump), ramp()));
+            let l = glam::Vec3::from_array(light).normalize();
+            let n = glam::Vec3::new(-k / 2.0, 1.0, 0.0).normalize();
+            let want = n.dot(-l).max(0.0);
+            let mut worst = 0.0f32;
+            for p in middle(&img) {
+                worst = worst.max((p[0] - want).abs());
+                assert_eq!(p[3], 1.0);
+            }
+            assert!(worst < 2e-4, "k {k}, light {light:?}: off by {worst} from {want}");
+        }
+    }
+}
+
+#[test]
+fn scale_zero_is_exactly_no_bump_map() {
+    let light = [-0.3, -1.0, 0.2];
+    let plain = render(&scene(light, None, ramp()));
+    for kind in ["height", "vectors", "normal"] {
+        let bump = json!({ kind: "ramp", "scale": 0 });
+        assert_eq!(bits(&render(&scene(light, Some(bump), ramp()))), bits(&plain), "{kind}");
+    }
+}
+
+#[test]
+fn maps_that_change_nothing_leave_the_image_as_it_was() {
+    let light = [-0.3, -1.0, 0.2];
+    let plain = render(&scene(light, None, json!({})));
+    let flat =
+        |rgb: [f32; 3]| json!({ "flat": { "checker": { "size": 4, "checks": 1, "a": rgb, "b": rgb } } });
+    let cases = [
+        // A constant height has no slope.
+        (json!({ "height": "flat", "scale": 5 }), flat([0.7, 0.7, 0.7])),
+        // The object-space vector (0, 1, 0) added to the normal +y.
+        (json!({ "vectors": "flat", "scale": 1 }), flat([0.5, 1.0, 0.5])),
+        // The tangent-space normal (0, 0, 1).
+        (json!({ "normal": "flat", "scale": 1 }), flat([0.5, 0.5, 1.0])),
+    ];
+    for (bump, maps) in cases {
+        let img = render(&scene(light, Some(bump.clone()), maps));
+        let worst = img
+            .iter()
+            .zip(&plain)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[3] - b[3]).abs()))
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-5, "{bump}: off by {worst}");
+    }
+}
+
+#[test]
+fn a_tilted_normal_map_tilts_the_normal_along_the_tangent() {
+    // The plane's tangent is +x (u grows with x) and, with handedness −1, its bitangent
+    // −(n × t) = +z (v grows with z). A texel (x, y, z) = (sin 30°, 0, cos 30°) tilts the
+    // normal 30° towards +x, 0.2 of it scaled: (0.2 · 0.5, 0, 0.866) normalised.
+    let (s, c) = (30f32.to_radians().sin(), 30f32.to_radians().cos());
+    let rgb = [0.5 + 0.5 * s, 0.5, 0.5 + 0.5 * c];
+    let maps = json!({ "tilt": { "checker": { "size": 4, "checks": 1, "a": rgb, "b": rgb } } });
+    for (scale, light) in [(1.0f32, [-1.0f32, -1.0, 0.0]), (0.2, [-1.0, -1.0, 0.0]), (1.0, [0.0, -1.0, -1.0])]
+    {
+        let img = render(&scene(light, Some(json!({ "normal": "tilt", "scale": scale })), maps.clone()));
+        let n = glam::Vec3::new(scale * s, 0.0, c).normalize();
+        // Tangent space (x, y, z) is object space (x, z, y) here.
+        let n = glam::Vec3::new(n.x, n.z, n.y);
+        let want = n.dot(-glam::Vec3::from_array(light).normalize()).max(0.0);
+        for p in middle(&img) {
+            assert!((p[0] - want).abs() < 1e-3, "scale {scale}, light {light:?}: {} against {want}", p[0]);
+        }
+    }
+}
+
+#[test]
+fn no_bump_input_makes_a_nan_or_a_hole() {
+    let light = [-0.3, -1.0, 0.2];
+    // An EXR height map of NaN, infinities and huge values, and a 1×1 one.
+    let exr = |w: u32, h: u32, v: &[f32]| {
+        let pixels =
+            (0..(w * h) as usize).map(|k| [v[k % v.len()]; 3]).map(|[r, g, b]| [r, g, b, 1.0]).collect();
+        encode::exr(&RgbaImage { width: w, height: h, pixels }).unwrap()
+    };
+    let mut assets = Assets::new();
+    assets
+        .insert("wild.exr", exr(8, 8, &[f32::NAN, f32::INFINITY, -f32::INFINITY, 65504.0, 0.0, -3.0, 1e-30]));
+    assets.insert("one.exr", exr(1, 1, &[0.5]));
+    let plain = render(&scene(light, None, json!({})));
+    let covered = plain.iter().filter(|p| p[3] == 1.0).count();
+    for map in ["wild.exr", "one.exr"] {
+        for kind in ["height", "vectors", "normal"] {
+            for scale in [1.0f32, -7.0, 1e30, f32::MIN_POSITIVE] {
+                let doc = scene(light, Some(json!({ kind: map, "scale": scale })), json!({}));
+                let img = render_with(&doc, &assets);
+                assert!(img.iter().all(|p| p.iter().all(|c| c.is_finite())), "{map} {kind} {scale}");
+                let same = img.iter().filter(|p| p[3] == 1.0).count();
+                assert_eq!(same, covered, "{map} {kind} {scale}: a bump changes no coverage");
+            }
+        }
+    }
+}
