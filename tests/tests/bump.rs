@@ -110,27 +110,39 @@ fn maps_that_change_nothing_leave_the_image_as_it_was() {
             .zip(&plain)
             .map(|(a, b)| (a[0] - b[0]).abs().max((a[3] - b[3]).abs()))
             .fold(0.0, f32::max);
-        assert!(worst < 1e-5, "{bump}: off by {worst}");
+        // Within the 15-bit trilinear copy's 2·10⁻⁴ of the map's values.
+        assert!(worst < 1e-4, "{bump}: off by {worst}");
     }
 }
 
 #[test]
 fn a_tilted_normal_map_tilts_the_normal_along_the_tangent() {
-    // The plane's tangent is +x (u grows with x) and, with handedness −1, its bitangent
-    // −(n × t) = +z (v grows with z). A texel (x, y, z) = (sin 30°, 0, cos 30°) tilts the
-    // normal 30° towards +x, 0.2 of it scaled: (0.2 · 0.5, 0, 0.866) normalised.
+    // The plane's tangent is +x (u grows with x) and its bitangent n × t = −z, up the image (v
+    // grows with z), glTF's +Y. A texel (x, y, z) = (sin 30°, 0, cos 30°) tilts the normal 30°
+    // towards +x, 0.2 of it scaled: (0.2 · 0.5, 0, 0.866) normalised; (0, sin 30°, cos 30°)
+    // towards −z.
     let (s, c) = (30f32.to_radians().sin(), 30f32.to_radians().cos());
-    let rgb = [0.5 + 0.5 * s, 0.5, 0.5 + 0.5 * c];
-    let maps = json!({ "tilt": { "checker": { "size": 4, "checks": 1, "a": rgb, "b": rgb } } });
-    for (scale, light) in [(1.0f32, [-1.0f32, -1.0, 0.0]), (0.2, [-1.0, -1.0, 0.0]), (1.0, [0.0, -1.0, -1.0])]
-    {
-        let img = render(&scene(light, Some(json!({ "normal": "tilt", "scale": scale })), maps.clone()));
-        let n = glam::Vec3::new(scale * s, 0.0, c).normalize();
-        // Tangent space (x, y, z) is object space (x, z, y) here.
-        let n = glam::Vec3::new(n.x, n.z, n.y);
+    let cases = [
+        ([s, 0.0], 1.0f32, [-1.0f32, -1.0, 0.0]),
+        ([s, 0.0], 0.2, [-1.0, -1.0, 0.0]),
+        ([s, 0.0], 1.0, [0.0, -1.0, -1.0]),
+        ([0.0, s], 1.0, [0.0, -1.0, 1.0]),
+        ([0.0, s], 0.5, [0.0, -1.0, -1.0]),
+    ];
+    for ([x, y], scale, light) in cases {
+        let rgb = [0.5 + 0.5 * x, 0.5 + 0.5 * y, 0.5 + 0.5 * c];
+        let maps = json!({ "tilt": { "checker": { "size": 4, "checks": 1, "a": rgb, "b": rgb } } });
+        let img = render(&scene(light, Some(json!({ "normal": "tilt", "scale": scale })), maps));
+        let n = glam::Vec3::new(scale * x, scale * y, c).normalize();
+        // Tangent space (x, y, z) is object space (x, z, −y) here.
+        let n = glam::Vec3::new(n.x, n.z, -n.y);
         let want = n.dot(-glam::Vec3::from_array(light).normalize()).max(0.0);
         for p in middle(&img) {
-            assert!((p[0] - want).abs() < 1e-3, "scale {scale}, light {light:?}: {} against {want}", p[0]);
+            assert!(
+                (p[0] - want).abs() < 1e-3,
+                "({x}, {y}) × {scale}, light {light:?}: {} against {want}",
+                p[0]
+            );
         }
     }
 }
@@ -161,4 +173,54 @@ fn no_bump_input_makes_a_nan_or_a_hole() {
             }
         }
     }
+}
+
+/// Khronos' NormalTangentTest: in each of its 15 pairs of cells the left is real geometry (a
+/// dome) and the right a flat quad with a normal map of the same dome at another orientation
+/// of its texture coordinates, with no tangents in the file (so MikkTSpace's are used). Lit
+/// the same, each pair looks the same where tangents and the map's +Y are read right.
+#[test]
+fn khronos_normal_tangent_test_pairs_look_alike() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/gltf/NormalTangentTest.glb");
+    let mut assets = Assets::new();
+    assets.insert("ntt.glb", std::fs::read(path).expect("fixture"));
+    // Far away and narrow, so that the domes' height hardly shifts them (parallax under a pixel).
+    let (w, dist, fov) = (640u32, 32f32, 4.6f32);
+    let doc = json!({
+        "image": { "width": w, "height": w, "samples": 4, "encoding": "linear" },
+        "camera": { "eye": [0, 0, dist], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": fov, "near": 1, "far": 100 },
+        "ambient": [0.05, 0.05, 0.05],
+        "lights": [ { "directional": { "direction": [-0.6, -0.5, -1], "color": [1, 1, 1], "intensity": 0.8 } } ],
+        "objects": [ { "gltf": "ntt.glb" } ]
+    });
+    let img = render_with(&doc, &assets);
+    let half = dist * (fov.to_radians() / 2.0).tan();
+    let pixel = |x: f32, y: f32| {
+        let (i, j) =
+            (((x / half + 1.0) * 0.5 * w as f32) as usize, ((1.0 - y / half) * 0.5 * w as f32) as usize);
+        img[j * w as usize + i]
+    };
+    let mut worst = 0.0f32;
+    for cx in [-0.96f32, -0.16, 0.64] {
+        for cy in [-0.8f32, -0.4, 0.0, 0.4, 0.8] {
+            // The inner 70 % of the dome (radius 0.1), where the dome's height hardly moves it.
+            let (mut diff, mut n) = (0.0f32, 0);
+            for k in 0..21 {
+                for l in 0..21 {
+                    let (dx, dy) = ((k as f32 - 10.0) * 0.007, (l as f32 - 10.0) * 0.007);
+                    if dx * dx + dy * dy > 0.07 * 0.07 {
+                        continue;
+                    }
+                    let (a, b) = (pixel(cx + dx, cy + dy), pixel(cx + 0.32 + dx, cy + dy));
+                    diff += (0..3).map(|c| (a[c] - b[c]).abs()).sum::<f32>() / 3.0;
+                    n += 1;
+                }
+            }
+            worst = worst.max(diff / n as f32);
+        }
+    }
+    eprintln!("NormalTangentTest: worst pair's mean difference {worst}");
+    // Measured: 0.010 (the map's 8 bits and the dome's tessellation); with the map's +Y read
+    // the other way round (tangent handedness flipped), 0.21.
+    assert!(worst < 0.02, "a pair differs by {worst} on average");
 }

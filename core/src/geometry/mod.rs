@@ -3,5 +3,6 @@
 pub mod camera;
 pub mod mesh;
 pub mod primitives;
+pub mod tangents;
 
 pub use mesh::Mesh;

@@ -6,8 +6,9 @@
 //! (for the plane: from +y), which is the front face after projection.
 //!
 //! Texture coordinates follow the GL convention the textures use: `v = 0` is texture row 0.
-//! Tangents point along +u and carry the glTF handedness in `w`
-//! (`bitangent = w · normal × tangent.xyz` points along +v).
+//! Tangents point along +u and carry the glTF handedness in `w`: `bitangent = w · normal ×
+//! tangent.xyz` points along −v, towards row 0, up the image, which is where a glTF normal map's
+//! +Y points (as for MikkTSpace tangents, `geometry::tangents`).
 //!
 //! The UV sphere is the one of SCENES.md S2, computed in `f64` exactly as `scenes.py` does
 //! (`numpy.linspace` angles) and rounded to `f32` once, so our vertices match the peer's
@@ -42,7 +43,7 @@ pub fn plane(size: [f32; 2], uv_scale: [f32; 2]) -> Mesh {
         mesh.positions.push(Vec3::new(sx * hx, 0.0, sz * hz));
         mesh.normals.push(Vec3::Y);
         mesh.uvs.push(Vec2::new((sx + 1.0) * 0.5 * uv_scale[0], (sz + 1.0) * 0.5 * uv_scale[1]));
-        mesh.tangents.push(Vec4::new(1.0, 0.0, 0.0, -1.0));
+        mesh.tangents.push(Vec4::new(1.0, 0.0, 0.0, 1.0));
     }
     mesh.indices = vec![0, 1, 2, 0, 2, 3];
     mesh
@@ -103,7 +104,7 @@ pub fn uv_sphere(radius: f32, segments: u32, rings: u32) -> Mesh {
             ));
             mesh.normals.push(Vec3::new(n[0] as f32, n[1] as f32, n[2] as f32));
             mesh.uvs.push(Vec2::new((phi / two_pi) as f32, (theta / std::f64::consts::PI) as f32));
-            mesh.tangents.push(Vec4::new(-sin_p as f32, 0.0, -cos_p as f32, -1.0));
+            mesh.tangents.push(Vec4::new(-sin_p as f32, 0.0, -cos_p as f32, 1.0));
         }
     }
     mesh.indices = Vec::with_capacity(uv_sphere_triangles(s, r) as usize * 3);
@@ -150,7 +151,7 @@ pub fn cuboid(size: [f32; 3]) -> Mesh {
             mesh.positions.push((n + right * su + up * sv) * h);
             mesh.normals.push(n);
             mesh.uvs.push(Vec2::new((su + 1.0) * 0.5, (sv + 1.0) * 0.5));
-            mesh.tangents.push(right.extend(1.0));
+            mesh.tangents.push(right.extend(-1.0));
         }
         mesh.indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
     }
@@ -188,7 +189,7 @@ mod tests {
     }
 
     /// Tangent space agrees with the texture coordinates: moving along +u within a triangle
-    /// moves along the tangent, along +v along the bitangent.
+    /// moves along the tangent, along −v (up the image) along the bitangent.
     fn assert_tangents_follow_uv(mesh: &Mesh) {
         for tri in mesh.indices.chunks_exact(3) {
             let [a, b, c] = [0, 1, 2].map(|i| tri[i] as usize);
@@ -203,7 +204,7 @@ mod tests {
             let t = mesh.tangents[a];
             let bitangent = mesh.normals[a].cross(t.truncate()) * t.w;
             assert!(dp_du.dot(t.truncate()) > 0.0, "tangent against +u");
-            assert!(dp_dv.dot(bitangent) > 0.0, "bitangent against +v");
+            assert!(dp_dv.dot(bitangent) < 0.0, "bitangent against −v");
         }
     }
 

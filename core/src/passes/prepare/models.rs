@@ -15,7 +15,7 @@ use crate::assets::Assets;
 use crate::cancel::Cancel;
 use crate::decode::gltf::{self, GltfMaterial, GltfTextureRef};
 use crate::error::{Error, Result};
-use crate::geometry::{Mesh, primitives};
+use crate::geometry::{Mesh, primitives, tangents};
 use crate::limits::Limits;
 use crate::raster::Cull;
 use crate::scene::{self, MeshSource, Scene};
@@ -57,6 +57,7 @@ pub(super) fn build(
     let mut objects = Vec::new();
     let mut layers: Vec<LayerPlan> = Vec::new();
     let mut total = 0u64;
+    let mut tangent_cache: BTreeMap<*const Mesh, Arc<Mesh>> = BTreeMap::new();
     for (i, obj) in scene.objects.iter().enumerate() {
         if !drawn(obj) {
             continue;
@@ -138,6 +139,7 @@ pub(super) fn build(
             }
         }
         for (mesh, model, material, cull) in placed {
+            let mesh = with_needed_tangents(mesh, &material, &mut tangent_cache);
             total += mesh.triangle_count() as u64;
             if total > limits.max_triangles {
                 return Err(Error::Limit {
@@ -156,6 +158,23 @@ pub(super) fn build(
         }
     }
     Ok(Models { objects, layers, warnings })
+}
+
+/// `mesh`, with MikkTSpace tangents if `material` has a tangent-space normal map and the mesh
+/// has no tangents (each shared mesh once, through `cache`).
+fn with_needed_tangents(
+    mesh: Arc<Mesh>,
+    material: &SurfaceMaterial,
+    cache: &mut BTreeMap<*const Mesh, Arc<Mesh>>,
+) -> Arc<Mesh> {
+    let Some(b) = material.maps.bump.filter(|b| b.kind == BumpKind::Normal && mesh.tangents.is_empty())
+    else {
+        return mesh;
+    };
+    cache
+        .entry(Arc::as_ptr(&mesh))
+        .or_insert_with(|| tangents::with_tangents(&mesh, b.map.uv_set).map_or(mesh.clone(), Arc::new))
+        .clone()
 }
 
 /// A mesh placed by `model` with `material`, culled by `cull` in object space.
