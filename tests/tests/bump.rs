@@ -224,3 +224,20 @@ fn khronos_normal_tangent_test_pairs_look_alike() {
     // the other way round (tangent handedness flipped), 0.21.
     assert!(worst < 0.02, "a pair differs by {worst} on average");
 }
+
+#[test]
+fn a_bump_map_on_a_mesh_without_texture_coordinates_is_a_warning() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/gltf/Box.gltf");
+    let mut assets = Assets::new();
+    assets.insert("Box.gltf", std::fs::read(path).expect("fixture"));
+    let mut doc = scene([-0.3, -1.0, 0.2], Some(json!({ "height": "ramp", "scale": 1 })), ramp());
+    doc["objects"] =
+        json!([ { "gltf": "Box.gltf", "material": "m" }, { "mesh": { "box": {} }, "material": "m" } ]);
+    let s = tessel_core::scene::parse(&serde_json::to_vec(&doc).unwrap()).unwrap();
+    let p = tessel_core::prepare(&s, &assets, &Limits::default()).unwrap();
+    assert_eq!(
+        p.warnings,
+        ["/objects/0: the mesh has no texture coordinates (set 0), so its bump map is not applied"],
+        "the procedural box has coordinates"
+    );
+}

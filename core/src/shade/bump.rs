@@ -12,10 +12,11 @@
 //!   `P_u`, `P_v` are the triangle's surface derivatives (from its positions and texture
 //!   coordinates, constant over the triangle) and `b_u`, `b_v` the height's. The first term is
 //!   replaced by `|P_u × P_v| n̂` (the smooth shading normal, signed as the coordinates run), so
-//!   a flat height map gives back `n̂`. The derivatives are central differences of the map
-//!   filtered at the sample's own footprint (its filter and level of detail) over half the
-//!   footprint (at least half a texel), so a minified bump map is smoothed as its colour would
-//!   be rather than aliasing.
+//!   a flat height map gives back `n̂`. Prepare turns the height map into its slopes
+//!   ([`crate::texture::mip::slopes`]: central differences of level 0), which are read with the
+//!   map's filter at the sample's own footprint and level of detail, one lookup per sample; a
+//!   mip level's slopes are the mean slopes under it, so a minified bump map flattens as its
+//!   box-filtered heights do, rather than aliasing.
 //! * [`BumpKind::Vectors`] — `n̂ + scale · v`, `v = 2·rgb − 1` in object space.
 //! * [`BumpKind::Normal`] — a tangent-space normal map (glTF's convention: +Y is the
 //!   bitangent, `B = w · (n̂ × T)` with the tangent's handedness `w`):
@@ -38,7 +39,7 @@ pub enum BumpKind {
     Normal,
 }
 
-/// A material's bump map.
+/// A material's bump map (for [`BumpKind::Height`], the map of its slopes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BumpMap {
     /// What its texels mean.
@@ -50,11 +51,33 @@ pub struct BumpMap {
     pub scale: f32,
 }
 
+/// What the bump stage needs of a triangle, found once per run of its samples.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TriFrame {
+    /// The bump map's texture coordinates at the three vertices.
+    uvs: [Vec2; 3],
+    /// The surface derivatives `(P_u, P_v)`, if the coordinates are not degenerate.
+    derivatives: Option<(Vec3, Vec3)>,
+}
+
+impl TriFrame {
+    /// The frame of triangle `idx` of `s` for bump map `b`, or `None` if the mesh has no such
+    /// coordinate set.
+    pub(crate) fn new(s: &Surface<'_>, b: &BumpMap, idx: [usize; 3]) -> Option<TriFrame> {
+        let uvs = triangle_uvs(s, &b.map, idx)?;
+        let p = s.mesh.positions.as_slice();
+        let derivatives = surface_derivatives([p[idx[0]], p[idx[1]], p[idx[2]]], uvs);
+        Some(TriFrame { uvs, derivatives })
+    }
+}
+
 /// Where a bumped sample is: its triangle, weights and footprint.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BumpAt {
     /// The triangle's vertex indices.
     pub idx: [usize; 3],
+    /// The triangle's coordinates and derivatives.
+    pub frame: TriFrame,
     /// Weights and their derivatives per NDC unit.
     pub g: Gradient,
     /// The sample spacing in NDC.
@@ -103,27 +126,18 @@ impl Surface<'_> {
     fn try_bump(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3) -> Option<Vec3> {
         let map = maps.get(b.map.map)?;
         let nn = n.try_normalize()?;
-        let tri = triangle_uvs(self, &b.map, at.idx)?;
+        let tri = at.frame.uvs;
         let (g, step) = (&at.g, at.step);
         let uv = lerp3(&tri, [0, 1, 2], g.w);
         let dx = lerp3(&tri, [0, 1, 2], g.dx) * step[0] as f32;
         let dy = lerp3(&tri, [0, 1, 2], g.dy) * step[1] as f32;
         let sample = |uv: Vec2| map.sample(&b.map.sampler, uv, dx, dy);
-        let positions = &self.mesh.positions;
-        let p = [positions[at.idx[0]], positions[at.idx[1]], positions[at.idx[2]]];
         let out = match b.kind {
             BumpKind::Height => {
-                let (pu, pv) = surface_derivatives(p, tri)?;
-                let (w, h) = (map.width.max(1) as f32, map.height.max(1) as f32);
-                // Half the footprint along each axis, and at least half a texel.
-                let eu = (0.5 * dx.x.abs().max(dy.x.abs())).max(0.5 / w);
-                let ev = (0.5 * dx.y.abs().max(dy.y.abs())).max(0.5 / h);
-                let height = |uv: Vec2| sample(uv)[0];
-                let du = Vec2::new(eu, 0.0);
-                let dv = Vec2::new(0.0, ev);
-                let bu = b.scale * (height(uv + du) - height(uv - du)) / (2.0 * eu);
-                let bv = b.scale * (height(uv + dv) - height(uv - dv)) / (2.0 * ev);
-                blinn(nn, pu, pv, bu, bv)?
+                // The map holds the height's slopes ([`crate::texture::mip::slopes`]).
+                let (pu, pv) = at.frame.derivatives?;
+                let t = sample(uv);
+                blinn(nn, pu, pv, b.scale * t[0], b.scale * t[1])?
             }
             BumpKind::Vectors => {
                 let t = sample(uv);
@@ -138,7 +152,7 @@ impl Surface<'_> {
                         let t4 = lerp3(tg, at.idx, g.w);
                         (t4.truncate(), if tg[at.idx[0]].w < 0.0 { -1.0 } else { 1.0 })
                     }
-                    true => (surface_derivatives(p, tri)?.0, 1.0),
+                    true => (at.frame.derivatives?.0, 1.0),
                 };
                 let tangent = (tangent - nn * nn.dot(tangent)).try_normalize()?;
                 let bitangent = w * nn.cross(tangent);

@@ -145,6 +145,30 @@ impl Texture {
     }
 }
 
+/// The slope map of a height map's level 0: each texel holds the height's derivatives along
+/// `u` and `v` (per unit of texture coordinate, central differences of the first channel over
+/// the two neighbours, wrapped by `wraps`) in its first two channels, alpha 1. A non-finite
+/// height counts as 0. Mip-mapped like any map, its levels are the mean slopes over their
+/// texels: the slopes of the box-filtered heights, so a minified bump map flattens rather than
+/// aliases.
+pub fn slopes(height: &Level, wraps: crate::texture::sample::Wraps) -> Level {
+    let (w, h) = (height.width.max(1), height.height.max(1));
+    let at = |x: i64, y: i64| {
+        let (x, y) = (super::wrap(x, w, wraps.u), super::wrap(y, h, wraps.v));
+        let v = height.texels.get(y as usize * w as usize + x as usize).map_or(0.0, |t| t[0]);
+        if v.is_finite() { v } else { 0.0 }
+    };
+    let mut texels = Vec::with_capacity(w as usize * h as usize);
+    for j in 0..i64::from(h) {
+        for i in 0..i64::from(w) {
+            let du = (at(i + 1, j) - at(i - 1, j)) * 0.5 * w as f32;
+            let dv = (at(i, j + 1) - at(i, j - 1)) * 0.5 * h as f32;
+            texels.push([du, dv, 0.0, 1.0]);
+        }
+    }
+    Level { width: w, height: h, texels }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

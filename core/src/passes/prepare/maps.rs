@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::limits::Limits;
 use crate::scene::{self, Scene};
 use crate::shade::TextureBinding;
-use crate::texture::{Sampler, Texture, Usage, procedural};
+use crate::texture::{Sampler, Texture, Usage, mip, procedural};
 
 /// The binding of a glTF texture reference whose image is map `first + t.image`: its sampler,
 /// coordinate set (0 or 1: the importer refuses others) and transform.
@@ -64,6 +64,30 @@ impl<'s> MapTable<'s> {
             m.mips_on_demand();
         }
         TextureBinding { map: k, sampler, uv_set: 0, uv_transform: None }
+    }
+
+    /// The binding of the slopes of a scene height map ([`mip::slopes`]: its derivatives along
+    /// `u` and `v`, read through the height map's sampler), the height map decoded the first
+    /// time and the slopes made once per map and wrap modes.
+    pub(super) fn bind_slopes(&mut self, t: &scene::TextureRef) -> Result<TextureBinding> {
+        let height = self.bind(t)?;
+        let wraps = height.sampler.wraps();
+        let key = (format!("{}#slopes {:?} {:?}", t.map, wraps.u, wraps.v), true);
+        let k = match self.index.get(&key) {
+            Some(&k) => k,
+            None => {
+                let base = self.maps.get(height.map as usize).and_then(Texture::base);
+                let level = base.map(|l| mip::slopes(l, wraps)).ok_or_else(|| {
+                    Error::Internal(format!("the height map `{}` has no level 0", t.map))
+                })?;
+                let k = self.maps.len() as u32;
+                self.maps.push(Texture::from_level(level));
+                self.names.push(format!("{}#slopes", t.map));
+                self.index.insert(key, k);
+                k
+            }
+        };
+        Ok(self.binding(k, height.sampler))
     }
 
     /// The binding for a scene material's texture: the map's index (decoding or generating it

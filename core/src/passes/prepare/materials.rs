@@ -47,8 +47,9 @@ pub(super) fn bind_used<'s>(
                     anisotropy: 16,
                     data: true,
                 };
-                let map =
-                    maps.bind(&t).map_err(|e| with_pointer(e, &format!("/materials/{name}/bump/{key}")))?;
+                // A height map is read as its slopes: one lookup per sample.
+                let bound = if kind == BumpKind::Height { maps.bind_slopes(&t) } else { maps.bind(&t) };
+                let map = bound.map_err(|e| with_pointer(e, &format!("/materials/{name}/bump/{key}")))?;
                 Some(BumpMap { kind, map, scale: b.scale })
             }
             _ => None,

@@ -140,6 +140,17 @@ pub(super) fn build(
         }
         for (mesh, model, material, cull) in placed {
             let mesh = with_needed_tangents(mesh, &material, &mut tangent_cache);
+            if let Some(b) = material.maps.bump
+                && mesh.uv_set(b.map.uv_set).is_empty()
+            {
+                let w = format!(
+                    "{pointer}: the mesh has no texture coordinates (set {}), so its bump map is not applied",
+                    b.map.uv_set
+                );
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
+            }
             total += mesh.triangle_count() as u64;
             if total > limits.max_triangles {
                 return Err(Error::Limit {

@@ -8,7 +8,7 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::super::bump::BumpAt;
+use super::super::bump::{BumpAt, TriFrame};
 use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
 use super::super::light::{SurfaceParams, blinn_phong};
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
@@ -24,14 +24,19 @@ impl ShadeContext<'_> {
         plane: Option<&Plane2>,
         dst: &mut [[f32; 4]],
     ) {
+        // A bump map's view of the triangle, once per run.
+        let m = &s.surface.material;
+        let frame = m.maps.bump.filter(|_| !m.unlit).and_then(|b| TriFrame::new(s.surface, &b, s.idx));
         for (o, i) in dst.iter_mut().zip(s.span.clone()) {
             let x = s.row.x(i as u32);
-            *o = self.shade_sample(s.surface, s.idx, s.setup, plane, [x, s.row.y], s.row.step);
+            *o = self.shade_sample(s.surface, s.idx, s.setup, plane, [x, s.row.y], s.row.step, frame);
         }
     }
 
-    /// One sample: weights, attributes, maps, light.
+    /// One sample: weights, attributes, maps, light (`frame`: the triangle as its bump map
+    /// sees it).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn shade_sample(
         &self,
         s: &Surface<'_>,
@@ -40,23 +45,25 @@ impl ShadeContext<'_> {
         plane: Option<&Plane2>,
         [x, y]: [f64; 2],
         step: [f64; 2],
+        frame: Option<TriFrame>,
     ) -> [f32; 4] {
         let m = &s.material;
         let mut base = m.color.extend(m.alpha);
         // An emission or bump map is looked up at the sample's footprint, computed once for all
         // of its maps.
         let emission_map = m.maps.emission.filter(|_| m.emissive != Vec3::ZERO && !m.unlit);
-        let bump = m.maps.bump.filter(|_| !m.unlit);
+        // A bump map applies where the triangle has its coordinates.
+        let bump = frame.and(m.maps.bump).filter(|_| !m.unlit);
         let footprint = (emission_map.is_some() || bump.is_some())
             .then(|| setup.weights_with_derivatives(self.mode, x, y, step));
-        let at = |g: &Gradient| BumpAt { idx, g: *g, step };
+        let at = |g: &Gradient| frame.map(|frame| BumpAt { idx, frame, g: *g, step });
         let emitted = match (emission_map, &footprint) {
             (Some(e), Some(g)) => self
                 .lookup(s.mesh, idx, g, step, e)
                 .map_or(m.emissive, |t| m.emissive * Vec4::from_array(t).truncate()),
             _ => m.emissive,
         };
-        let bumped = footprint.as_ref().filter(|_| bump.is_some()).map(at);
+        let bumped = footprint.as_ref().filter(|_| bump.is_some()).and_then(at);
         let Some(t) = m.maps.color else {
             return self.finish(s, idx, setup, [x, y], base, None, emitted, bumped);
         };
@@ -73,7 +80,7 @@ impl ShadeContext<'_> {
         if let Some(texel) = self.lookup(s.mesh, idx, &g, step, t) {
             base *= Vec4::from_array(texel);
         }
-        let bumped = bump.map(|_| at(&g));
+        let bumped = bump.and_then(|_| at(&g));
         self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted, bumped)
     }
 
