@@ -241,3 +241,22 @@ fn a_bump_map_on_a_mesh_without_texture_coordinates_is_a_warning() {
         "the procedural box has coordinates"
     );
 }
+
+#[test]
+fn a_bump_with_a_colour_map_is_the_bump_alone_times_the_colour() {
+    // A bump map alone is read in batches (the bumped program); with a colour map, sample by
+    // sample (the general program). With a white colour map they agree.
+    for kind in ["height", "vectors", "normal"] {
+        let bump = json!({ kind: "ramp", "scale": 0.7, "filter": "trilinear" });
+        let alone = scene([-1.0, -1.0, 0.3], Some(bump), ramp());
+        let mut coloured = alone.clone();
+        coloured["maps"]["white"] =
+            json!({ "checker": { "size": 4, "checks": 1, "a": [1, 1, 1], "b": [1, 1, 1] } });
+        coloured["materials"]["m"]["texture"] = json!({ "map": "white" });
+        let (a, b) = (render(&alone), render(&coloured));
+        let worst =
+            a.iter().zip(&b).map(|(a, b)| (a[0] - b[0]).abs().max((a[2] - b[2]).abs())).fold(0.0, f32::max);
+        assert!(worst < 1e-4, "{kind}: the two programs differ by {worst}");
+        assert!(a.iter().zip(&b).all(|(a, b)| a[3] == b[3]));
+    }
+}

@@ -71,17 +71,25 @@ impl TriFrame {
     }
 }
 
-/// Where a bumped sample is: its triangle, weights and footprint.
+/// The bump map's texel at a sample: to look up, or looked up already (in a batch).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum BumpTexel {
+    /// Look it up at this footprint: the weights and their derivatives per NDC unit, and the
+    /// sample spacing in NDC.
+    At(Gradient, [f64; 2]),
+    /// This texel.
+    Given([f32; 4]),
+}
+
+/// Where a bumped sample is: its triangle and its texel.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BumpAt {
     /// The triangle's vertex indices.
     pub idx: [usize; 3],
     /// The triangle's coordinates and derivatives.
     pub frame: TriFrame,
-    /// Weights and their derivatives per NDC unit.
-    pub g: Gradient,
-    /// The sample spacing in NDC.
-    pub step: [f64; 2],
+    /// The bump map's texel.
+    pub texel: BumpTexel,
 }
 
 /// Texture coordinates of the bump map's set at the three vertices (transformed as the
@@ -117,39 +125,39 @@ pub(crate) fn blinn(n: Vec3, pu: Vec3, pv: Vec3, bu: f32, bv: f32) -> Option<Vec
 
 impl Surface<'_> {
     /// The bumped object-space normal at `at` for the interpolated object-space normal `n`
-    /// (see the module's docs), reading `maps`.
+    /// and the sample's weights `wv` (see the module's docs), reading `maps`.
     #[inline(never)]
-    pub(crate) fn bumped(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3) -> Vec3 {
-        self.try_bump(maps, b, at, n).unwrap_or(n)
+    pub(crate) fn bumped(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3, wv: [f32; 3]) -> Vec3 {
+        self.try_bump(maps, b, at, n, wv).unwrap_or(n)
     }
 
-    fn try_bump(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3) -> Option<Vec3> {
-        let map = maps.get(b.map.map)?;
+    fn try_bump(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3, wv: [f32; 3]) -> Option<Vec3> {
         let nn = n.try_normalize()?;
-        let tri = at.frame.uvs;
-        let (g, step) = (&at.g, at.step);
-        let uv = lerp3(&tri, [0, 1, 2], g.w);
-        let dx = lerp3(&tri, [0, 1, 2], g.dx) * step[0] as f32;
-        let dy = lerp3(&tri, [0, 1, 2], g.dy) * step[1] as f32;
-        let sample = |uv: Vec2| map.sample(&b.map.sampler, uv, dx, dy);
+        let t = match at.texel {
+            BumpTexel::Given(t) => t,
+            BumpTexel::At(g, step) => {
+                let tri = at.frame.uvs;
+                let uv = lerp3(&tri, [0, 1, 2], g.w);
+                let dx = lerp3(&tri, [0, 1, 2], g.dx) * step[0] as f32;
+                let dy = lerp3(&tri, [0, 1, 2], g.dy) * step[1] as f32;
+                maps.get(b.map.map)?.sample(&b.map.sampler, uv, dx, dy)
+            }
+        };
         let out = match b.kind {
             BumpKind::Height => {
                 // The map holds the height's slopes ([`crate::texture::mip::slopes`]).
                 let (pu, pv) = at.frame.derivatives?;
-                let t = sample(uv);
                 blinn(nn, pu, pv, b.scale * t[0], b.scale * t[1])?
             }
             BumpKind::Vectors => {
-                let t = sample(uv);
                 nn + b.scale * Vec3::new(2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0)
             }
             BumpKind::Normal => {
-                let t = sample(uv);
                 let (x, y, z) = (2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0);
                 let (tangent, w) = match self.mesh.tangents.is_empty() {
                     false => {
                         let tg = &self.mesh.tangents;
-                        let t4 = lerp3(tg, at.idx, g.w);
+                        let t4 = lerp3(tg, at.idx, wv);
                         (t4.truncate(), if tg[at.idx[0]].w < 0.0 { -1.0 } else { 1.0 })
                     }
                     true => (at.frame.derivatives?.0, 1.0),

@@ -118,6 +118,16 @@ pub struct Surface<'a> {
 }
 
 impl Surface<'_> {
+    /// The map its program reads in batches, whose coordinates are set up per run as a plane
+    /// (for the general program, its colour map, read at the plane's point sample by sample).
+    #[inline]
+    pub(crate) fn batched_map(&self) -> Option<TextureBinding> {
+        match self.program {
+            Program::Bumped => self.material.maps.bump.map(|b| b.map),
+            _ => self.material.maps.color,
+        }
+    }
+
     /// The lit programs' geometry stage: the world position of the point of triangle `idx`
     /// with weights `wp`, and its shading normal (the vertex normals with weights `wv`, through
     /// `bump` in object space, turned to the side the point is seen from: `front` if the
@@ -129,10 +139,10 @@ impl Surface<'_> {
         wp: [f32; 3],
         wv: [f32; 3],
         front: bool,
-        bump: impl FnOnce(Vec3) -> Vec3,
+        bump: impl FnOnce(Vec3, [f32; 3]) -> Vec3,
     ) -> (Vec3, Vec3) {
         let p = self.model.transform_point3(lerp3(&self.mesh.positions, idx, wp));
-        let mut n = (self.normal_matrix * bump(lerp3(&self.mesh.normals, idx, wv))).normalize_or(Vec3::Y);
+        let mut n = (self.normal_matrix * bump(lerp3(&self.mesh.normals, idx, wv), wv)).normalize_or(Vec3::Y);
         // Two-sided lighting: a back face is lit as seen from its side. A mirrored mesh's
         // front faces are clockwise on screen.
         if front == self.mirrored {
@@ -348,10 +358,10 @@ impl<'a> ShadeContext<'a> {
         // Texture coordinates of perspective-correct textured surfaces as planes (see [`Plane2`]).
         planes.clear();
         let any_textured =
-            self.mode == Mode::Perspective && self.surfaces.iter().any(|s| s.material.maps.color.is_some());
+            self.mode == Mode::Perspective && self.surfaces.iter().any(|s| s.batched_map().is_some());
         planes.extend(setups.iter().filter(|_| any_textured).map(|(sk, idx, setup)| {
             let s = &self.surfaces[*sk as usize];
-            let colour_map = s.material.maps.color;
+            let colour_map = s.batched_map();
             let uvs = colour_map.map_or(&[][..], |t| s.mesh.uv_set(t.uv_set));
             let transform = colour_map.and_then(|t| t.uv_transform);
             (self.mode == Mode::Perspective && !uvs.is_empty()).then(|| {
@@ -419,19 +429,31 @@ impl<'a> ShadeContext<'a> {
                         self.vertex_colour_span(&s, dst);
                         false
                     }
-                    Program::UnlitTextured | Program::Textured => match self.batch(&s, lookups, texels) {
-                        Batch::Texels(map) if surface.program == Program::UnlitTextured => {
-                            self.unlit_textured_span(&s, map, texels, dst)
-                        }
+                    Program::Bumped => match self.batch(&s, surface.batched_map(), lookups, texels) {
                         Batch::Texels(_) => {
-                            self.textured_span(&s, texels, dst);
+                            self.bumped_span(&s, texels, dst);
                             false
                         }
-                        Batch::General(plane) => {
-                            self.general_span(&s, plane, dst);
+                        Batch::General(_) => {
+                            self.general_span(&s, None, dst);
                             false
                         }
                     },
+                    Program::UnlitTextured | Program::Textured => {
+                        match self.batch(&s, surface.batched_map(), lookups, texels) {
+                            Batch::Texels(map) if surface.program == Program::UnlitTextured => {
+                                self.unlit_textured_span(&s, map, texels, dst)
+                            }
+                            Batch::Texels(_) => {
+                                self.textured_span(&s, texels, dst);
+                                false
+                            }
+                            Batch::General(plane) => {
+                                self.general_span(&s, plane, dst);
+                                false
+                            }
+                        }
+                    }
                     Program::General => {
                         self.general_span(&s, plane, dst);
                         false

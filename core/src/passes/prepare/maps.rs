@@ -77,9 +77,9 @@ impl<'s> MapTable<'s> {
             Some(&k) => k,
             None => {
                 let base = self.maps.get(height.map as usize).and_then(Texture::base);
-                let level = base.map(|l| mip::slopes(l, wraps)).ok_or_else(|| {
-                    Error::Internal(format!("the height map `{}` has no level 0", t.map))
-                })?;
+                let level = base
+                    .map(|l| mip::slopes(l, wraps))
+                    .ok_or_else(|| Error::Internal(format!("the height map `{}` has no level 0", t.map)))?;
                 let k = self.maps.len() as u32;
                 self.maps.push(Texture::from_level(level));
                 self.names.push(format!("{}#slopes", t.map));

@@ -8,7 +8,7 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::super::bump::{BumpAt, TriFrame};
+use super::super::bump::{BumpAt, BumpTexel, TriFrame};
 use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
 use super::super::light::{SurfaceParams, blinn_phong};
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
@@ -56,7 +56,7 @@ impl ShadeContext<'_> {
         let bump = frame.and(m.maps.bump).filter(|_| !m.unlit);
         let footprint = (emission_map.is_some() || bump.is_some())
             .then(|| setup.weights_with_derivatives(self.mode, x, y, step));
-        let at = |g: &Gradient| frame.map(|frame| BumpAt { idx, frame, g: *g, step });
+        let at = |g: &Gradient| frame.map(|frame| BumpAt { idx, frame, texel: BumpTexel::At(*g, step) });
         let emitted = match (emission_map, &footprint) {
             (Some(e), Some(g)) => self
                 .lookup(s.mesh, idx, g, step, e)
@@ -138,8 +138,8 @@ impl ShadeContext<'_> {
             let wv = weights();
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
-            let bump = |n: Vec3| match (&m.maps.bump, &bumped) {
-                (Some(b), Some(at)) => s.bumped(&self.maps, b, at, n),
+            let bump = |n: Vec3, wv: [f32; 3]| match (&m.maps.bump, &bumped) {
+                (Some(b), Some(at)) => s.bumped(&self.maps, b, at, n, wv),
                 _ => n,
             };
             let (p, n) = s.point_and_normal(idx, wp, wv, setup.front, bump);

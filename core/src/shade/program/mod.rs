@@ -9,6 +9,8 @@
 //!   the run's texels looked up in one batch.
 //! * [`textured`] — a colour map read in one batch per run, the rest of each sample (vertex
 //!   colour, light, alpha) by [`general`]'s last stage.
+//! * [`bumped`] — lit with a bump map and no other map: the run's bump texels in one batch,
+//!   each sample finished with its normal bumped.
 //! * [`general`] — anything, sample by sample: weights, every map, vertex colour, light,
 //!   emission, alpha. Every other kernel falls back to it where its shortcut does not hold
 //!   (affine or flat interpolation, a run of one sample, a plane's horizon in the run).
@@ -17,6 +19,7 @@
 //! [`general`] (and of [`textured`] through it) or a program of its own, with a case in
 //! [`Program::of`]; the kernels above it need no edit.
 
+pub mod bumped;
 pub mod general;
 pub mod textured;
 pub mod unlit_textured;
@@ -34,6 +37,8 @@ pub enum Program {
     UnlitTextured,
     /// A colour map (and no emission map), lit or with vertex colours.
     Textured,
+    /// Lit, a bump map, no colour or emission map.
+    Bumped,
     /// Anything else.
     #[default]
     General,
@@ -45,8 +50,12 @@ impl Program {
         let m = material;
         let colours = !mesh.colors.is_empty();
         if m.maps.bump.is_some() && !m.unlit {
-            // The bump stage needs each sample's footprint: the general program.
-            return Program::General;
+            // A bump map alone is read in batches; with other maps, the general program reads
+            // them all at each sample's footprint.
+            return match (m.maps.color, m.maps.emission) {
+                (None, None) => Program::Bumped,
+                _ => Program::General,
+            };
         }
         match (m.maps.color, m.maps.emission) {
             (None, _) if m.unlit && colours => Program::VertexColour,

@@ -9,7 +9,7 @@
 use glam::Vec4;
 
 use super::super::interp::{Plane2, PlaneRow};
-use super::super::{ShadeContext, Span};
+use super::super::{ShadeContext, Span, TextureBinding};
 use crate::texture::{Lookups, Texture};
 
 /// What [`ShadeContext::batch`] did.
@@ -21,16 +21,17 @@ pub(in crate::shade) enum Batch<'m, 'p> {
 }
 
 impl<'a> ShadeContext<'a> {
-    /// Looks up the run's colour-map texels in one batch, where the run has a plane of
-    /// coordinates, more than one sample and a map to read.
+    /// Looks up the run's texels of map `t` (the one the run's plane of coordinates is for) in
+    /// one batch, where the run has that plane, more than one sample and a map to read.
     #[inline(always)]
     pub(in crate::shade) fn batch<'p>(
         &self,
         s: &Span<'_, 'p>,
+        t: Option<TextureBinding>,
         lookups: &mut Lookups,
         texels: &mut Vec<[f32; 4]>,
     ) -> Batch<'a, 'p> {
-        let (Some(t), Some(plane)) = (s.surface.material.maps.color, s.plane) else {
+        let (Some(t), Some(plane)) = (t, s.plane) else {
             return Batch::General(s.plane);
         };
         let len = s.span.len();

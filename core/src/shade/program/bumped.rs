@@ -1,0 +1,25 @@
+//! The bumped program: a lit surface with a bump map and no colour or emission map, its bump
+//! texels read in one batch per run (as [`super::textured`] reads colour texels), then each
+//! sample finished by [`ShadeContext::finish`] with its normal bumped by that texel
+//! ([`crate::shade::bump`]).
+//!
+//! **Takes** a run whose bump map's coordinates are a plane (perspective-correct
+//! interpolation) and its texels; **gives** premultiplied colour per sample.
+
+use super::super::bump::{BumpAt, BumpTexel, TriFrame};
+use super::super::{ShadeContext, Span};
+
+impl ShadeContext<'_> {
+    /// One run whose bump `texels` are looked up.
+    #[inline(always)]
+    pub(in crate::shade) fn bumped_span(&self, s: &Span<'_, '_>, texels: &[[f32; 4]], dst: &mut [[f32; 4]]) {
+        let m = &s.surface.material;
+        let frame = m.maps.bump.and_then(|b| TriFrame::new(s.surface, &b, s.idx));
+        let base = m.color.extend(m.alpha);
+        for ((o, i), texel) in dst.iter_mut().zip(s.span.clone()).zip(texels.iter()) {
+            let x = s.row.x(i as u32);
+            let bumped = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
+            *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bumped);
+        }
+    }
+}
