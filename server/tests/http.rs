@@ -210,3 +210,57 @@ async fn a_client_that_disconnects_frees_its_worker() {
     // Measured: a few ms to a few tens of ms (one tile's work, at most one pass's setup).
     println!("worker freed {:?} after the disconnect", t.elapsed());
 }
+
+/// An uploaded height map bumps a lit plane over HTTP: the answer differs from the same scene
+/// without the bump, and a 16-bit PNG height map is read as data (not sRGB-decoded).
+#[tokio::test]
+async fn an_uploaded_bump_map_changes_the_lit_image() {
+    let scene = |bump: &str| {
+        format!(
+            r#"{{ "image": {{ "width": 16, "height": 16, "encoding": "linear" }},
+              "camera": {{ "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, -1] }},
+              "lights": [ {{ "directional": {{ "direction": [-1, -1, 0], "intensity": 1 }} }} ],
+              "ambient": [0, 0, 0],
+              "materials": {{ "m": {{ "specular": 0 {bump} }} }},
+              "objects": [ {{ "mesh": {{ "plane": {{ "size": [2, 2] }} }}, "material": "m" }} ] }}"#
+        )
+    };
+    let centre = |scene: String| async move {
+        let (ct, body) = multipart(&[("scene", scene.as_bytes()), ("ramp.png", png_bytes())]);
+        let req = Request::post("/v1/render")
+            .header(header::CONTENT_TYPE, ct)
+            .header(header::ACCEPT, "application/json")
+            .body(Body::from(body))
+            .unwrap();
+        let (s, _, b) = send(state(), req).await;
+        assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+        let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+        use base64::Engine as _;
+        let png = base64::engine::general_purpose::STANDARD
+            .decode(doc["final"]["png_base64"].as_str().unwrap())
+            .unwrap();
+        image::load_from_memory(&png).unwrap().to_rgb8().get_pixel(8, 8).0[0]
+    };
+    /// A 16-bit ramp along x, texel i of 32 at height i / 31.
+    fn png_bytes() -> &'static [u8] {
+        static PNG: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+        PNG.get_or_init(|| {
+            let ramp = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(32, 4, |x, _| {
+                image::Luma([(x * 65535 / 31) as u16])
+            });
+            let mut png = std::io::Cursor::new(Vec::new());
+            ramp.write_to(&mut png, image::ImageFormat::Png).unwrap();
+            png.into_inner()
+        })
+    }
+    let plain = centre(scene("")).await;
+    let bumped = centre(scene(
+        r#", "bump": { "height": "ramp.png", "scale": 1, "filter": "bilinear", "wrap": "clamp" }"#,
+    ))
+    .await;
+    // Lambert with the light from (1, 1, 0)/√2: flat, cos 45° (0.707 → 180 of 255). The ramp
+    // rises 1/31 a texel, 32/31 per unit of u, 16/31 per unit of x (u = (x + 1)/2): the normal
+    // (−16/31, 1, 0) normalised, lit at 0.304 → 78.
+    assert!((i32::from(plain) - 180).abs() <= 1, "flat {plain}");
+    assert!((i32::from(bumped) - 78).abs() <= 1, "bumped {bumped}");
+}
