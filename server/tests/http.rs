@@ -84,8 +84,18 @@ async fn multipart_uploads_are_used_and_unused_ones_warned() {
       "camera": { "eye": [0, 0, 2], "target": [0, 0, 0] },
       "materials": { "m": { "unlit": true, "texture": { "map": "red.png", "filter": "nearest" } } },
       "objects": [ { "mesh": { "plane": { "size": [4, 4] } }, "transform": { "rotate_x": 90 }, "material": "m" } ] }"#;
-    let (ct, body) =
-        multipart(&[("scene", scene.as_bytes()), ("red.png", png.get_ref()), ("extra.png", png.get_ref())]);
+    let parts = [("scene", scene.as_bytes()), ("red.png", png.get_ref()), ("extra.png", png.get_ref())];
+    let (doc, img) = render_parts(&parts).await;
+    let warnings = doc["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].as_str().unwrap().contains("extra.png"));
+    assert_eq!(img.get_pixel(8, 8).0, [255, 0, 0]);
+}
+
+/// Renders a multipart request of `parts` with a JSON answer (asserting 200): the answer and
+/// its final image.
+async fn render_parts(parts: &[(&str, &[u8])]) -> (serde_json::Value, image::RgbImage) {
+    let (ct, body) = multipart(parts);
     let req = Request::post("/v1/render")
         .header(header::CONTENT_TYPE, ct)
         .header(header::ACCEPT, "application/json")
@@ -94,15 +104,12 @@ async fn multipart_uploads_are_used_and_unused_ones_warned() {
     let (s, _, b) = send(state(), req).await;
     assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
     let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
-    let warnings = doc["warnings"].as_array().unwrap();
-    assert_eq!(warnings.len(), 1);
-    assert!(warnings[0].as_str().unwrap().contains("extra.png"));
     use base64::Engine as _;
     let png = base64::engine::general_purpose::STANDARD
         .decode(doc["final"]["png_base64"].as_str().unwrap())
         .unwrap();
     let img = image::load_from_memory(&png).unwrap().to_rgb8();
-    assert_eq!(img.get_pixel(8, 8).0, [255, 0, 0]);
+    (doc, img)
 }
 
 #[tokio::test]
@@ -226,20 +233,8 @@ async fn an_uploaded_bump_map_changes_the_lit_image() {
         )
     };
     let centre = |scene: String| async move {
-        let (ct, body) = multipart(&[("scene", scene.as_bytes()), ("ramp.png", png_bytes())]);
-        let req = Request::post("/v1/render")
-            .header(header::CONTENT_TYPE, ct)
-            .header(header::ACCEPT, "application/json")
-            .body(Body::from(body))
-            .unwrap();
-        let (s, _, b) = send(state(), req).await;
-        assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
-        let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
-        use base64::Engine as _;
-        let png = base64::engine::general_purpose::STANDARD
-            .decode(doc["final"]["png_base64"].as_str().unwrap())
-            .unwrap();
-        image::load_from_memory(&png).unwrap().to_rgb8().get_pixel(8, 8).0[0]
+        let (_, img) = render_parts(&[("scene", scene.as_bytes()), ("ramp.png", png_bytes())]).await;
+        img.get_pixel(8, 8).0[0]
     };
     /// A 16-bit ramp along x, texel i of 32 at height i / 31.
     fn png_bytes() -> &'static [u8] {

@@ -429,34 +429,30 @@ impl<'a> ShadeContext<'a> {
                         self.vertex_colour_span(&s, dst);
                         false
                     }
-                    Program::Bumped => match self.batch(&s, surface.batched_map(), lookups, texels) {
-                        Batch::Texels(_) => {
-                            self.bumped_span(&s, texels, dst);
-                            false
-                        }
-                        Batch::General(_) => {
-                            self.general_span(&s, None, dst);
-                            false
-                        }
-                    },
-                    Program::UnlitTextured | Program::Textured => {
+                    Program::General => {
+                        self.general_span(&s, plane, dst);
+                        false
+                    }
+                    // A map read in one batch per run; where the batch does not apply, the
+                    // general program (a bumped surface has no colour map for its plane).
+                    batched @ (Program::UnlitTextured | Program::Textured | Program::Bumped) => {
                         match self.batch(&s, surface.batched_map(), lookups, texels) {
-                            Batch::Texels(map) if surface.program == Program::UnlitTextured => {
-                                self.unlit_textured_span(&s, map, texels, dst)
-                            }
-                            Batch::Texels(_) => {
-                                self.textured_span(&s, texels, dst);
-                                false
-                            }
+                            Batch::Texels(map) => match batched {
+                                Program::UnlitTextured => self.unlit_textured_span(&s, map, texels, dst),
+                                Program::Bumped => {
+                                    self.bumped_span(&s, texels, dst);
+                                    false
+                                }
+                                _ => {
+                                    self.textured_span(&s, texels, dst);
+                                    false
+                                }
+                            },
                             Batch::General(plane) => {
                                 self.general_span(&s, plane, dst);
                                 false
                             }
                         }
-                    }
-                    Program::General => {
-                        self.general_span(&s, plane, dst);
-                        false
                     }
                 };
                 if !done {
