@@ -4,5 +4,6 @@ pub mod camera;
 pub mod mesh;
 pub mod primitives;
 pub mod tangents;
+pub mod tessellate;
 
 pub use mesh::Mesh;
