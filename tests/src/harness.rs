@@ -292,6 +292,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         map_names: Vec::new(),
         targets: Default::default(),
         warnings: Vec::new(),
+        tessellated_triangles: 0,
     }
 }
 

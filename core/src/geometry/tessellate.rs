@@ -14,7 +14,11 @@
 //! positions alone, so an edge split on one side of a seam is split at the same place on the
 //! other. Nothing is moved apart that was together, so no crack opens.
 //!
-//! Not yet wired into the passes (issue 20's adaptive, per-view stage builds on it).
+//! Prepare runs it for each drawable whose material has a displacement map
+//! (`passes/prepare/models.rs`), at one level per object: the material's `level`, or the level
+//! at which the object's longest edge in the camera's view is at most `max_edge_px` pixels.
+//! Finer where the view needs it and coarser elsewhere (per edge, per view, culled outside the
+//! frustum) is still to come.
 
 use std::collections::HashMap;
 

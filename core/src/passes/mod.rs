@@ -71,6 +71,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         width: p.width,
         height: p.height,
         threads: rayon::current_num_threads() as u32,
+        tessellated_triangles: p.tessellated_triangles,
         ..Default::default()
     };
     let mut passes = Vec::with_capacity(graph.passes().len());

@@ -295,12 +295,7 @@ fn unsupported_lists_the_examples_features() {
     assert!(errors.iter().all(|e| matches!(e, Error::Unsupported { .. })));
     assert_eq!(
         pointers(&errors),
-        [
-            "/lights/0/directional/shadow",
-            "/environment",
-            "/materials/mirror/reflection",
-            "/materials/rock/displacement",
-        ]
+        ["/lights/0/directional/shadow", "/environment", "/materials/mirror/reflection",]
     );
     assert!(unsupported(&parse(br#"{ "objects": [ { "mesh": { "box": {} } } ] }"#).unwrap()).is_empty());
 }

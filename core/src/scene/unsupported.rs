@@ -24,9 +24,6 @@ pub fn unsupported(scene: &Scene) -> Vec<Error> {
     }
     for (name, m) in &scene.materials {
         let p = join("/materials", name);
-        if m.displacement.is_some() {
-            flag(join(&p, "displacement"), "displacement");
-        }
         if m.reflection.is_some() {
             flag(join(&p, "reflection"), "reflections");
         }

@@ -98,6 +98,8 @@ pub struct Prepared {
     /// What the scene's models ask for that is ignored although it changes the picture, each
     /// prefixed with the pointer of the first object that uses the model.
     pub warnings: Vec<String>,
+    /// Triangles made by tessellation for displacement maps (in prepare, from the camera's view).
+    pub tessellated_triangles: u64,
 }
 
 impl Prepared {
@@ -195,8 +197,9 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     let drawn = |o: &scene::Object| referenced.as_ref().is_none_or(|r| r.contains(&o.layer.as_str()));
     let mut maps = MapTable::new(scene, assets, limits);
     let bound = materials::bind_used(scene, drawn, &mut maps, cancel)?;
-    let inputs = models::ModelInputs { scene, assets, limits, cancel, bound: &bound };
-    let models::Models { objects, mut layers, warnings } = models::build(inputs, drawn, &mut maps)?;
+    let inputs = models::ModelInputs { scene, assets, limits, cancel, camera: &camera, bound: &bound };
+    let models::Models { objects, mut layers, warnings, tessellated } =
+        models::build(inputs, drawn, &mut maps)?;
     if layers.is_empty() && scene.composite.is_none() {
         layers.push(LayerPlan { name: "main".into(), objects: vec![] });
     }
@@ -224,5 +227,6 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         map_names: maps.names,
         targets: Targets::default(),
         warnings,
+        tessellated_triangles: tessellated,
     })
 }

@@ -5,9 +5,10 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 
 use super::super::convert;
+use super::super::view::View;
 use super::maps::{MapTable, gltf_binding};
 use super::materials::{surface, with_pointer};
 use super::{Drawable, LayerPlan};
@@ -15,7 +16,7 @@ use crate::assets::Assets;
 use crate::cancel::Cancel;
 use crate::decode::gltf::{self, GltfMaterial, GltfTextureRef};
 use crate::error::{Error, Result};
-use crate::geometry::{Mesh, primitives, tangents};
+use crate::geometry::{Mesh, primitives, tangents, tessellate};
 use crate::limits::Limits;
 use crate::raster::Cull;
 use crate::scene::{self, MeshSource, Scene};
@@ -33,6 +34,8 @@ pub(super) struct Models {
     pub layers: Vec<LayerPlan>,
     /// What the models ask for that is ignored although it changes the picture.
     pub warnings: Vec<String>,
+    /// Triangles made by tessellation for displacement maps.
+    pub tessellated: u64,
 }
 
 /// The inputs of the models step.
@@ -41,6 +44,8 @@ pub(super) struct ModelInputs<'s, 'b> {
     pub assets: &'s Assets,
     pub limits: &'s Limits,
     pub cancel: &'s Cancel,
+    /// The camera's view (how finely a displaced mesh is tessellated).
+    pub camera: &'s View,
     /// The maps of each used scene material ([`super::materials::bind_used`]).
     pub bound: &'b BTreeMap<&'s str, MaterialMaps>,
 }
@@ -51,13 +56,14 @@ pub(super) fn build(
     drawn: impl Fn(&scene::Object) -> bool,
     maps: &mut MapTable<'_>,
 ) -> Result<Models> {
-    let ModelInputs { scene, assets, limits, cancel, bound } = inputs;
+    let ModelInputs { scene, assets, limits, cancel, camera, bound } = inputs;
     let mut gltf_cache: BTreeMap<&str, Arc<ImportedModel>> = BTreeMap::new();
     let mut warnings = Vec::new();
     let mut objects = Vec::new();
     let mut layers: Vec<LayerPlan> = Vec::new();
     let mut total = 0u64;
     let mut tangent_cache: BTreeMap<*const Mesh, Arc<Mesh>> = BTreeMap::new();
+    let mut tessellated = 0u64;
     for (i, obj) in scene.objects.iter().enumerate() {
         if !drawn(obj) {
             continue;
@@ -138,7 +144,22 @@ pub(super) fn build(
                 placed.push((mesh.clone(), model * *transform, m, c));
             }
         }
+        let displacement = scene_material.and_then(|m| m.displacement.as_ref()).filter(|d| d.scale != 0.0);
         for (mesh, model, material, cull) in placed {
+            let mesh = match displacement {
+                Some(d) => {
+                    let map_pointer = format!(
+                        "/materials/{}/displacement/map",
+                        obj.material.as_deref().unwrap_or_default()
+                    );
+                    let room = limits.max_triangles.saturating_sub(total);
+                    let pointers = [pointer.as_str(), map_pointer.as_str()];
+                    let (mesh, made) = displaced(&mesh, model, d, camera, maps, room, pointers)?;
+                    tessellated += made;
+                    mesh
+                }
+                None => mesh,
+            };
             let mesh = with_needed_tangents(mesh, &material, &mut tangent_cache);
             if let Some(b) = material.maps.bump
                 && mesh.uv_set(b.map.uv_set).is_empty()
@@ -168,7 +189,80 @@ pub(super) fn build(
             }
         }
     }
-    Ok(Models { objects, layers, warnings })
+    Ok(Models { objects, layers, warnings, tessellated })
+}
+
+/// The subdivision level at which `mesh`, placed by `model`, has no edge longer than
+/// `max_edge_px` pixels in `view` (0 to 8; edges with an end behind the eye are not measured).
+fn level_for(mesh: &Mesh, model: Mat4, view: &View, max_edge_px: f32) -> u32 {
+    let mvp = (view.view_proj * model.as_dmat4()).as_mat4();
+    let half = Vec2::new(view.width as f32, view.height as f32) * 0.5;
+    let screen: Vec<Option<Vec2>> = mesh
+        .positions
+        .iter()
+        .map(|&p| {
+            let c = mvp * p.extend(1.0);
+            (c.w > 1e-6).then(|| Vec2::new(c.x, c.y) / c.w * half)
+        })
+        .collect();
+    let mut longest = 0.0f32;
+    for t in mesh.indices.chunks_exact(3) {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if let (Some(Some(a)), Some(Some(b))) = (screen.get(a as usize), screen.get(b as usize)) {
+                longest = longest.max(a.distance(*b));
+            }
+        }
+    }
+    if !(longest.is_finite() && longest > max_edge_px) {
+        return 0;
+    }
+    (longest / max_edge_px).log2().ceil().clamp(0.0, 8.0) as u32
+}
+
+/// `mesh` (placed by `model`) subdivided and displaced as `d` says, and how many triangles that
+/// made; refused (at the object's pointer) before anything is allocated when the subdivided
+/// mesh would pass `room` triangles. `pointers`: the object's and the displacement map's.
+fn displaced(
+    mesh: &Arc<Mesh>,
+    model: Mat4,
+    d: &scene::Displacement,
+    camera: &View,
+    maps: &mut MapTable<'_>,
+    room: u64,
+    [pointer, map_pointer]: [&str; 2],
+) -> Result<(Arc<Mesh>, u64)> {
+    let level = d.level.unwrap_or_else(|| level_for(mesh, model, camera, d.max_edge_px)).min(8);
+    let made = (mesh.triangle_count() as u64).saturating_mul(4u64.pow(level));
+    if made > room {
+        return Err(Error::Limit {
+            pointer: pointer.into(),
+            what: "triangles after tessellation for displacement",
+            actual: made,
+            limit: room,
+        });
+    }
+    let t = scene::TextureRef {
+        map: d.map.clone(),
+        filter: scene::Filter::Trilinear,
+        anisotropy: 16,
+        wrap: scene::Wrap::Repeat,
+        data: true,
+    };
+    let binding = maps.bind(&t).map_err(|e| with_pointer(e, map_pointer))?;
+    let fine = tessellate::subdivide(mesh, level);
+    let Some(texture) = maps.maps.get(binding.map as usize) else { return Ok((Arc::new(fine), made)) };
+    // The map is read at the level of detail of the final edges: their mean length in texture
+    // coordinates.
+    let uv_edges: (f32, u32) = fine.indices.chunks_exact(3).take(4096).fold((0.0, 0), |(sum, n), t| {
+        match (fine.uvs.get(t[0] as usize), fine.uvs.get(t[1] as usize)) {
+            (Some(a), Some(b)) => (sum + a.distance(*b), n + 1),
+            _ => (sum, n),
+        }
+    });
+    let footprint = if uv_edges.1 > 0 { uv_edges.0 / uv_edges.1 as f32 } else { 0.0 };
+    let (dx, dy) = (Vec2::new(footprint, 0.0), Vec2::new(0.0, footprint));
+    let height = |uv: Vec2| texture.sample(&binding.sampler, uv, dx, dy)[0];
+    Ok((Arc::new(tessellate::displace(&fine, height, d.scale)), made))
 }
 
 /// `mesh`, with MikkTSpace tangents if `material` has a tangent-space normal map and the mesh
