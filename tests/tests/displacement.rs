@@ -85,33 +85,20 @@ fn a_strongly_displaced_sphere_has_no_cracks_from_the_side_or_over_a_pole() {
 #[test]
 fn displacement_changes_the_silhouette_and_a_bump_does_not() {
     let eye = [0.0, 0.0, 3.5];
-    let plain = render(&scene(eye, json!({ "color": [1, 1, 1] })), &Limits::default()).unwrap();
-    let bumped = render(
-        &scene(eye, json!({ "color": [1, 1, 1], "bump": { "height": "rough", "scale": 0.2 } })),
-        &Limits::default(),
-    )
-    .unwrap();
-    let grown = render(
-        &scene(
-            eye,
-            json!({ "color": [1, 1, 1], "displacement": { "map": "rough", "scale": 0.2, "level": 3 } }),
-        ),
-        &Limits::default(),
-    )
-    .unwrap();
+    let with = |extra: Value| {
+        let mut material = json!({ "color": [1, 1, 1] });
+        material.as_object_mut().unwrap().extend(extra.as_object().unwrap().clone());
+        render(&scene(eye, material), &Limits::default()).unwrap()
+    };
+    let plain = with(json!({}));
+    let bumped = with(json!({ "bump": { "height": "rough", "scale": 0.2 } }));
+    let grown = with(json!({ "displacement": { "map": "rough", "scale": 0.2, "level": 3 } }));
     let (p, b, g) =
         (coverage(&plain.image.pixels), coverage(&bumped.image.pixels), coverage(&grown.image.pixels));
     assert_eq!(b, p, "a bump map changes no coverage");
     // Heights 0 to 1 times 0.2 push the surface out: a radius between 1 and 1.2.
     assert!(g > p + p / 20, "displaced coverage {g} against {p}");
-    let zero = render(
-        &scene(
-            eye,
-            json!({ "color": [1, 1, 1], "displacement": { "map": "rough", "scale": 0, "level": 3 } }),
-        ),
-        &Limits::default(),
-    )
-    .unwrap();
+    let zero = with(json!({ "displacement": { "map": "rough", "scale": 0, "level": 3 } }));
     assert_eq!(zero.image.pixels, plain.image.pixels, "scale 0 is no displacement");
     assert_eq!(zero.stats.tessellated_triangles, 0);
 }
@@ -140,4 +127,24 @@ fn tessellation_grows_with_resolution_and_stops_at_the_triangle_limit() {
         }
         other => panic!("expected the triangle limit, got {:?}", other.map(|f| f.stats)),
     }
+}
+
+#[test]
+fn a_displacement_map_on_a_mesh_without_texture_coordinates_is_a_warning() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/gltf/Box.gltf");
+    let mut assets = Assets::new();
+    assets.insert("Box.gltf", std::fs::read(path).expect("fixture"));
+    let mut doc =
+        scene([0.0, 0.0, 3.5], json!({ "displacement": { "map": "rough", "scale": 0.2, "level": 2 } }));
+    doc["objects"] =
+        json!([ { "gltf": "Box.gltf", "material": "m" }, { "mesh": { "box": {} }, "material": "m" } ]);
+    let s = tessel_core::scene::parse(&serde_json::to_vec(&doc).unwrap()).unwrap();
+    let p = tessel_core::prepare(&s, &assets, &Limits::default()).unwrap();
+    assert_eq!(
+        p.warnings,
+        ["/objects/0: the mesh has no texture coordinates (set 0), so its displacement map is not applied"],
+        "the procedural box has coordinates"
+    );
+    // Only the procedural box (12 triangles) is tessellated, two levels.
+    assert_eq!(p.tessellated_triangles, 12 * 16);
 }

@@ -146,7 +146,20 @@ pub(super) fn build(
         }
         let displacement = scene_material.and_then(|m| m.displacement.as_ref()).filter(|d| d.scale != 0.0);
         for (mesh, model, material, cull) in placed {
+            // A map read through texture coordinates the mesh lacks is not applied: said, once.
+            let mut unapplied = |what: &str, set: u8| {
+                let w = format!(
+                    "{pointer}: the mesh has no texture coordinates (set {set}), so its {what} is not applied"
+                );
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
+            };
             let mesh = match displacement {
+                Some(_) if mesh.uvs.is_empty() => {
+                    unapplied("displacement map", 0);
+                    mesh
+                }
                 Some(d) => {
                     let map_pointer = format!(
                         "/materials/{}/displacement/map",
@@ -164,13 +177,7 @@ pub(super) fn build(
             if let Some(b) = material.maps.bump
                 && mesh.uv_set(b.map.uv_set).is_empty()
             {
-                let w = format!(
-                    "{pointer}: the mesh has no texture coordinates (set {}), so its bump map is not applied",
-                    b.map.uv_set
-                );
-                if !warnings.contains(&w) {
-                    warnings.push(w);
-                }
+                unapplied("bump map", b.map.uv_set);
             }
             total += mesh.triangle_count() as u64;
             if total > limits.max_triangles {
