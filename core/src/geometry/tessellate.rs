@@ -1,75 +1,514 @@
 //! Tessellation and displacement: the geometry stage that displacement maps need, before the
-//! vertex stage.
+//! vertex stage, run for the view that draws the mesh.
 //!
-//! **Takes** an indexed mesh in object space; **gives** it subdivided ([`subdivide`]: each
-//! triangle into four, `levels` times, an edge's midpoint shared by the triangles on both sides)
-//! and displaced ([`displace`]: every vertex moved along the smoothed normal by `scale` × the
-//! height the map gives at its texture coordinates), with the displaced surface's normals.
+//! **Takes** an indexed mesh in object space and an [`ObjectView`] (the view, brought into the
+//! mesh's object space); **gives** ([`tessellate`]) the mesh refined, either `levels` times
+//! everywhere ([`Refine::Levels`]: each triangle into four) or adaptively
+//! ([`Refine::MaxEdgePx`]): an edge is halved while its projected length in the view is more
+//! than `max_edge_px` and the view can see it; an edge of a closed mesh whose both ends face
+//! away from the eye is allowed [`BACK_COARSER`] times as long. A triangle is split by the
+//! edges that split (into two, three or four), so neighbours always agree. Then
+//! [`Tessellation::displace`] moves every vertex along its smoothed normal by `scale` × the
+//! height the map gives, and gives the displaced surface's normals.
 //!
-//! **Crack-free.** Vertices at one position (a UV seam, a sphere's pole, a box's edges: one
-//! place, several vertices with other coordinates or normals; "one" to 10⁻⁶ of the mesh's
-//! extent) are welded for the displacement: each such group moves along one normal (the mean
-//! of its vertices' normals) by one height (the mean of its vertices' heights) to one position,
-//! the same bits for all of them, and gets one displaced normal. Midpoints are computed from
-//! positions alone, so an edge split on one side of a seam is split at the same place on the
-//! other. Nothing is moved apart that was together, so no crack opens.
+//! **Crack-free, by construction.** Whether an edge is halved depends on nothing but its two
+//! end positions (and the view), computed the same way whichever triangle asks, so the two
+//! triangles of an edge split it alike and make its midpoint at the same bits. Vertices at one
+//! position (a UV seam, a sphere's pole, a box's edges; "one" to 10⁻⁶ of the mesh's extent) are
+//! welded into one *group* first: a group is displaced along one normal by one height (the mean
+//! of its vertices') to one position. The two sides of a seam are separate edges with their
+//! own texture coordinates, but their midpoints join one group.
 //!
-//! Prepare runs it for each drawable whose material has a displacement map
-//! (`passes/prepare/models.rs`), at one level per object: the material's `level`, or the level
-//! at which the object's longest edge in the camera's view is at most `max_edge_px` pixels.
-//! Finer where the view needs it and coarser elsewhere (per edge, per view, culled outside the
-//! frustum) is still to come.
+//! **Model no more than the view needs.** A mesh the view cannot see at all (its triangles,
+//! grown by how far the displacement can move them, outside the frustum) is not tessellated
+//! ([`tessellate`] gives `None`); an edge outside the frustum is not halved. Each pass's
+//! triangle count is known before it allocates, and a pass that would pass `room` is refused
+//! with [`Error::Limit`].
 
 use std::collections::HashMap;
 
-use glam::{Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3, Vec4, Vec4Swizzles};
+use rayon::prelude::*;
 
 use super::Mesh;
+use crate::cancel::Cancel;
+use crate::error::{Error, Result};
 
-/// `mesh` with each triangle split into four, `levels` times (4^levels as many triangles).
-/// Attributes are interpolated at edge midpoints (normals and tangents renormalised).
-pub fn subdivide(mesh: &Mesh, levels: u32) -> Mesh {
-    let mut m = mesh.clone();
-    for _ in 0..levels {
-        m = subdivide_once(&m);
-    }
-    m
+/// How many times longer an edge of a closed mesh may be, in pixels, when both its ends face
+/// away from the eye (hidden, unless the displacement folds them into view).
+pub const BACK_COARSER: f32 = 4.0;
+
+/// An end faces away when the cosine between its normal and the direction to the eye is below
+/// this (about 14° past the silhouette: displacement tilts normals near it).
+const AWAY: f32 = -0.25;
+
+/// The most passes of adaptive refinement: an edge is halved at most this many times.
+pub const MAX_PASSES: u32 = 10;
+
+/// How finely to tessellate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Refine {
+    /// Every edge halved this many times: 4ⁿ triangles for each.
+    Levels(u32),
+    /// Edges halved until their projected length is at most this many pixels where the view
+    /// can see them (at most [`MAX_PASSES`] times).
+    MaxEdgePx(f32),
 }
 
-fn subdivide_once(m: &Mesh) -> Mesh {
-    let mut out = m.clone();
-    out.indices = Vec::with_capacity(m.indices.len() * 4);
-    let mut midpoints: HashMap<(u32, u32), u32> = HashMap::new();
-    let mut midpoint = |out: &mut Mesh, a: u32, b: u32| -> u32 {
-        *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
-            let (i, j) = (a.min(b) as usize, a.max(b) as usize);
-            out.positions.push((m.positions[i] + m.positions[j]) * 0.5);
-            if let (Some(p), Some(q)) = (m.normals.get(i), m.normals.get(j)) {
-                out.normals.push((*p + *q).normalize_or(*p));
-            }
-            let half2 = |v: &[Vec2], o: &mut Vec<Vec2>| {
-                if let (Some(p), Some(q)) = (v.get(i), v.get(j)) {
-                    o.push((*p + *q) * 0.5);
-                }
-            };
-            half2(&m.uvs, &mut out.uvs);
-            half2(&m.uvs1, &mut out.uvs1);
-            if let (Some(p), Some(q)) = (m.colors.get(i), m.colors.get(j)) {
-                out.colors.push((*p + *q) * 0.5);
-            }
-            if let (Some(p), Some(q)) = (m.tangents.get(i), m.tangents.get(j)) {
-                let t = (p.truncate() + q.truncate()).normalize_or(p.truncate());
-                out.tangents.push(t.extend(p.w));
-            }
-            (out.positions.len() - 1) as u32
-        })
-    };
-    for t in m.indices.chunks_exact(3) {
-        let (a, b, c) = (t[0], t[1], t[2]);
-        let (ab, bc, ca) = (midpoint(&mut out, a, b), midpoint(&mut out, b, c), midpoint(&mut out, c, a));
-        out.indices.extend_from_slice(&[a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]);
+/// A view as the tessellator needs it, in the mesh's object space.
+#[derive(Debug, Clone, Copy)]
+pub struct ObjectView {
+    /// Object space to clip space (GL conventions: the near plane is z = −w).
+    clip: Mat4,
+    /// The eye: a point (w = 1), or the direction towards it (w = 0) for a parallel view.
+    eye: Vec4,
+    /// Half the view's size in pixels.
+    half_size: Vec2,
+    /// How far the displacement can move a point, in object units: the frustum's margin.
+    reach: f32,
+    /// The six frustum planes (xyz unit normals pointing in, w the offset).
+    planes: [Vec4; 6],
+}
+
+impl ObjectView {
+    /// The view with `clip` (object to clip space), `eye` (w = 1 a point, w = 0 a direction),
+    /// `size` in pixels, and a frustum grown by `reach` object units.
+    pub fn new(clip: Mat4, eye: Vec4, size: Vec2, reach: f32) -> Self {
+        let r = [clip.row(0), clip.row(1), clip.row(2), clip.row(3)];
+        let planes = [r[3] + r[0], r[3] - r[0], r[3] + r[1], r[3] - r[1], r[3] + r[2], r[3] - r[2]].map(|p| {
+            let n = p.xyz().length();
+            if n > 0.0 && n.is_finite() { p / n } else { Vec4::new(0.0, 0.0, 0.0, 1.0) }
+        });
+        ObjectView { clip, eye, half_size: size * 0.5, reach: reach.abs(), planes }
     }
-    out
+
+    /// A view that sees everything and measures nothing: for [`Refine::Levels`] alone.
+    pub fn everywhere() -> Self {
+        ObjectView {
+            clip: Mat4::IDENTITY,
+            eye: Vec4::Z,
+            half_size: Vec2::ONE,
+            reach: f32::INFINITY,
+            planes: [Vec4::W; 6],
+        }
+    }
+
+    /// Whether any of the sphere at `centre` of `radius` (grown by the reach) is in the frustum.
+    fn sees(&self, centre: Vec3, radius: f32) -> bool {
+        let r = radius + self.reach;
+        self.planes.iter().all(|p| p.xyz().dot(centre) + p.w >= -r)
+    }
+
+    /// The length in pixels of the part of the segment from clip-space `a` to `b` in front of
+    /// the near plane (0 when none of it is, or it cannot be measured).
+    fn pixels(&self, a: Vec4, b: Vec4) -> f32 {
+        let (da, db) = (a.z + a.w, b.z + b.w);
+        if da < 0.0 && db < 0.0 {
+            return 0.0;
+        }
+        let cut = |inside: Vec4, d_in: f32, outside: Vec4, d_out: f32| inside.lerp(outside, d_in / (d_in - d_out));
+        let (a, b) = if da < 0.0 {
+            (cut(b, db, a, da), b)
+        } else if db < 0.0 {
+            (a, cut(a, da, b, db))
+        } else {
+            (a, b)
+        };
+        if a.w <= 1e-12 || b.w <= 1e-12 {
+            return 0.0;
+        }
+        let px = ((a.xy() / a.w - b.xy() / b.w) * self.half_size).length();
+        if px.is_finite() { px } else { 0.0 }
+    }
+
+    /// The unit direction from `p` towards the eye.
+    fn towards_eye(&self, p: Vec3) -> Vec3 {
+        (self.eye.xyz() - p * self.eye.w).normalize_or_zero()
+    }
+}
+
+/// A refined mesh, with what displacing it needs.
+#[derive(Debug, Clone)]
+pub struct Tessellation {
+    /// The refined mesh (undisplaced).
+    pub mesh: Mesh,
+    /// Each vertex's group: the vertices at one position share one.
+    group: Vec<u32>,
+    /// Each group's smoothed normal: the direction it is displaced in.
+    normal: Vec<Vec3>,
+}
+
+/// An edge of the working mesh: its end vertices, and what became of it.
+#[derive(Debug, Clone, Copy)]
+struct Edge {
+    a: u32,
+    b: u32,
+    /// [`UNDECIDED`], [`KEEP`], [`SPLIT`] (this pass, midpoint not made yet), or the midpoint.
+    mid: u32,
+    /// The first of its two halves (the second is `kids + 1`): from `a` and to `b`.
+    kids: u32,
+    /// One side of a seam: its midpoint's group is shared with the other side's.
+    seam: bool,
+}
+
+const UNDECIDED: u32 = u32::MAX;
+const KEEP: u32 = u32::MAX - 1;
+const SPLIT: u32 = u32::MAX - 2;
+
+/// A triangle of the working mesh: its vertices, and its edges (edge k joins v[k] and v[k+1]).
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    v: [u32; 3],
+    e: [u32; 3],
+}
+
+struct Work {
+    mesh: Mesh,
+    /// Each vertex in clip space (adaptive refinement only).
+    clip: Vec<Vec4>,
+    group: Vec<u32>,
+    normal: Vec<Vec3>,
+    edges: Vec<Edge>,
+    tris: Vec<Tri>,
+    /// The midpoint group of each halved seam edge, by its ends' groups.
+    seam_mids: HashMap<(u32, u32), u32>,
+    /// Every edge between two positions is used by exactly two triangles.
+    closed: bool,
+}
+
+/// `mesh` refined as `refine` says for `view`, or `None` when the view cannot see any of it.
+/// Refused with [`Error::Limit`] (its pointer empty, for the caller to fill) before a pass that
+/// would make more than `room` triangles allocates them.
+pub fn tessellate(
+    mesh: &Mesh,
+    view: &ObjectView,
+    refine: Refine,
+    room: u64,
+    cancel: &Cancel,
+) -> Result<Option<Tessellation>> {
+    let mut w = Work::new(mesh, view, refine);
+    if !w.seen(view) {
+        return Ok(None);
+    }
+    let passes = match refine {
+        Refine::Levels(n) => n,
+        Refine::MaxEdgePx(_) => MAX_PASSES,
+    };
+    for _ in 0..passes {
+        cancel.check()?;
+        let mut count = 0u64;
+        for t in 0..w.tris.len() {
+            for k in 0..3 {
+                let e = w.tris[t].e[k] as usize;
+                if w.edges[e].mid == UNDECIDED {
+                    w.edges[e].mid = if w.halve(e, view, refine) { SPLIT } else { KEEP };
+                }
+                count += u64::from(w.edges[e].mid != KEEP);
+            }
+            count += 1;
+        }
+        if count == w.tris.len() as u64 {
+            break;
+        }
+        if count > room {
+            return Err(Error::Limit {
+                pointer: String::new(),
+                what: "triangles after tessellation for displacement",
+                actual: count,
+                limit: room,
+            });
+        }
+        w.split(count as usize, view, refine);
+    }
+    Ok(Some(w.finish()))
+}
+
+/// `mesh` with each triangle split into four, `levels` times (4^levels as many triangles),
+/// an edge's midpoint shared by the triangles on both sides.
+pub fn subdivide(mesh: &Mesh, levels: u32) -> Mesh {
+    let t = tessellate(mesh, &ObjectView::everywhere(), Refine::Levels(levels), u64::MAX, &Cancel::new());
+    t.ok().flatten().map_or_else(|| mesh.clone(), |t| t.mesh)
+}
+
+impl Work {
+    fn new(mesh: &Mesh, view: &ObjectView, refine: Refine) -> Self {
+        let (group, groups) = weld(mesh);
+        let mut mesh = mesh.clone();
+        // One position per group, the same bits for every vertex of it.
+        let mut first: Vec<Option<Vec3>> = vec![None; groups];
+        let mut normal = vec![Vec3::ZERO; groups];
+        for (k, &g) in group.iter().enumerate() {
+            mesh.positions[k] = *first[g].get_or_insert(mesh.positions[k]);
+            normal[g] += mesh.normals.get(k).copied().unwrap_or(Vec3::ZERO);
+        }
+        let normal: Vec<Vec3> = normal.into_iter().map(Vec3::normalize_or_zero).collect();
+        let group: Vec<u32> = group.into_iter().map(|g| g as u32).collect();
+        // The edges: one per pair of vertices; the sides of a seam are other pairs at the same
+        // two groups.
+        let mut by_vertices: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut edges: Vec<Edge> = Vec::new();
+        let mut tris = Vec::with_capacity(mesh.triangle_count());
+        for t in mesh.indices.chunks_exact(3) {
+            let v = [t[0], t[1], t[2]];
+            let e = [0, 1, 2].map(|k| {
+                let (a, b) = (v[k], v[(k + 1) % 3]);
+                *by_vertices.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    edges.push(Edge { a, b, mid: UNDECIDED, kids: 0, seam: false });
+                    (edges.len() - 1) as u32
+                })
+            });
+            tris.push(Tri { v, e });
+        }
+        let mut by_groups: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
+        for (i, e) in edges.iter().enumerate() {
+            let (ga, gb) = (group[e.a as usize], group[e.b as usize]);
+            by_groups.entry((ga.min(gb), ga.max(gb))).or_insert((i as u32, 0)).1 += 1;
+        }
+        for e in edges.iter_mut() {
+            let (ga, gb) = (group[e.a as usize], group[e.b as usize]);
+            e.seam = by_groups[&(ga.min(gb), ga.max(gb))].1 > 1;
+        }
+        // Closed: every edge between two positions used twice, counting the sides of a seam.
+        let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &tris {
+            for k in 0..3 {
+                let (ga, gb) = (group[t.v[k] as usize], group[t.v[(k + 1) % 3] as usize]);
+                if ga != gb {
+                    *uses.entry((ga.min(gb), ga.max(gb))).or_insert(0) += 1;
+                }
+            }
+        }
+        let closed = !uses.is_empty() && uses.values().all(|&n| n == 2);
+        let clip = match refine {
+            Refine::MaxEdgePx(_) => mesh.positions.iter().map(|p| view.clip * p.extend(1.0)).collect(),
+            Refine::Levels(_) => Vec::new(),
+        };
+        Work { mesh, clip, group, normal, edges, tris, seam_mids: HashMap::new(), closed }
+    }
+
+    /// Whether the view can see any triangle (each grown by the reach).
+    fn seen(&self, view: &ObjectView) -> bool {
+        self.tris.iter().any(|t| {
+            let p = t.v.map(|v| self.mesh.positions[v as usize]);
+            let centre = (p[0] + p[1] + p[2]) / 3.0;
+            let radius = p.iter().map(|q| q.distance(centre)).fold(0.0, f32::max);
+            view.sees(centre, radius)
+        })
+    }
+
+    /// Whether edge `e` is halved: from its end positions alone, taken in one order whichever
+    /// side asks.
+    fn halve(&self, e: usize, view: &ObjectView, refine: Refine) -> bool {
+        let max_px = match refine {
+            Refine::Levels(_) => return true,
+            Refine::MaxEdgePx(px) => px,
+        };
+        let Edge { a, b, .. } = self.edges[e];
+        let (a, b) = (a as usize, b as usize);
+        let key = |v: usize| self.mesh.positions[v].to_array().map(f32::to_bits);
+        let (a, b) = if key(a) <= key(b) { (a, b) } else { (b, a) };
+        let (pa, pb) = (self.mesh.positions[a], self.mesh.positions[b]);
+        let length = pa.distance(pb);
+        // Every point of a triangle is within its longest edge's length of that edge's
+        // midpoint: so a seen triangle's longest edge is seen.
+        if !(length > 0.0) || !view.sees((pa + pb) * 0.5, 1.5 * length) {
+            return false;
+        }
+        let away = |v: usize| {
+            self.normal[self.group[v] as usize].dot(view.towards_eye(self.mesh.positions[v])) < AWAY
+        };
+        let limit = if self.closed && away(a) && away(b) { max_px * BACK_COARSER } else { max_px };
+        view.pixels(self.clip[a], self.clip[b]) > limit
+    }
+
+    /// The midpoint of edge `e` (made once, with its halves).
+    fn midpoint(&mut self, e: usize, view: &ObjectView, refine: Refine) -> u32 {
+        let edge = self.edges[e];
+        if edge.mid < SPLIT {
+            return edge.mid;
+        }
+        let (i, j) = (edge.a as usize, edge.b as usize);
+        let m = &mut self.mesh;
+        m.positions.push((m.positions[i] + m.positions[j]) * 0.5);
+        if let (Some(p), Some(q)) = (m.normals.get(i), m.normals.get(j)) {
+            m.normals.push((*p + *q).normalize_or(*p));
+        }
+        for uvs in [&mut m.uvs, &mut m.uvs1] {
+            if let (Some(p), Some(q)) = (uvs.get(i), uvs.get(j)) {
+                uvs.push((*p + *q) * 0.5);
+            }
+        }
+        if let (Some(p), Some(q)) = (m.colors.get(i), m.colors.get(j)) {
+            m.colors.push((*p + *q) * 0.5);
+        }
+        if let (Some(p), Some(q)) = (m.tangents.get(i), m.tangents.get(j)) {
+            let t = (p.truncate() + q.truncate()).normalize_or(p.truncate());
+            m.tangents.push(t.extend(p.w));
+        }
+        let mid = (m.positions.len() - 1) as u32;
+        if matches!(refine, Refine::MaxEdgePx(_)) {
+            self.clip.push(view.clip * m.positions[mid as usize].extend(1.0));
+        }
+        let (ga, gb) = (self.group[i], self.group[j]);
+        let fresh = self.normal.len() as u32;
+        let g = if edge.seam { *self.seam_mids.entry((ga.min(gb), ga.max(gb))).or_insert(fresh) } else { fresh };
+        if g == fresh {
+            let (na, nb) = (self.normal[ga as usize], self.normal[gb as usize]);
+            self.normal.push((na + nb).normalize_or(na));
+        }
+        self.group.push(g);
+        let kids = self.edges.len() as u32;
+        self.edges.push(Edge { a: edge.a, b: mid, mid: UNDECIDED, kids: 0, seam: edge.seam });
+        self.edges.push(Edge { a: mid, b: edge.b, mid: UNDECIDED, kids: 0, seam: edge.seam });
+        self.edges[e].mid = mid;
+        self.edges[e].kids = kids;
+        mid
+    }
+
+    /// The half of split edge `e` that has vertex `end`.
+    fn half(&self, e: u32, end: u32) -> u32 {
+        let edge = self.edges[e as usize];
+        if edge.a == end { edge.kids } else { edge.kids + 1 }
+    }
+
+    /// A new edge inside a triangle.
+    fn inner(&mut self, a: u32, b: u32) -> u32 {
+        self.edges.push(Edge { a, b, mid: UNDECIDED, kids: 0, seam: false });
+        (self.edges.len() - 1) as u32
+    }
+
+    /// Every triangle split by its edges that were decided [`SPLIT`], into `count` triangles.
+    fn split(&mut self, count: usize, view: &ObjectView, refine: Refine) {
+        let old = std::mem::replace(&mut self.tris, Vec::with_capacity(count));
+        for Tri { v, e } in old {
+            let split = e.map(|e| self.edges[e as usize].mid != KEEP);
+            let out = |t: &mut Self, v: [u32; 3], e: [u32; 3]| t.tris.push(Tri { v, e });
+            match split.iter().filter(|&&s| s).count() {
+                0 => out(self, v, e),
+                1 => {
+                    // Rotated so that the edge a→b is the one halved, at m.
+                    let k = split.iter().position(|&s| s).unwrap_or(0);
+                    let [a, b, c] = [0, 1, 2].map(|i| v[(k + i) % 3]);
+                    let [ab, bc, ca] = [0, 1, 2].map(|i| e[(k + i) % 3]);
+                    let m = self.midpoint(ab as usize, view, refine);
+                    let mc = self.inner(m, c);
+                    let (am, mb) = (self.half(ab, a), self.half(ab, b));
+                    out(self, [a, m, c], [am, mc, ca]);
+                    out(self, [m, b, c], [mb, bc, mc]);
+                }
+                2 => {
+                    // Rotated so that c→a is the edge kept: a→b and b→c are halved, at m and n.
+                    let k = split.iter().position(|&s| !s).unwrap_or(0);
+                    let [c, a, b] = [0, 1, 2].map(|i| v[(k + i) % 3]);
+                    let [ca, ab, bc] = [0, 1, 2].map(|i| e[(k + i) % 3]);
+                    let m = self.midpoint(ab as usize, view, refine);
+                    let n = self.midpoint(bc as usize, view, refine);
+                    let mn = self.inner(m, n);
+                    let (am, mb, bn, nc) = (self.half(ab, a), self.half(ab, b), self.half(bc, b), self.half(bc, c));
+                    out(self, [m, b, n], [mb, bn, mn]);
+                    // The quadrangle a m n c, cut along its shorter diagonal.
+                    let p = |x: u32| self.mesh.positions[x as usize];
+                    if p(a).distance_squared(p(n)) <= p(m).distance_squared(p(c)) {
+                        let an = self.inner(a, n);
+                        out(self, [a, m, n], [am, mn, an]);
+                        out(self, [a, n, c], [an, nc, ca]);
+                    } else {
+                        let mc = self.inner(m, c);
+                        out(self, [a, m, c], [am, mc, ca]);
+                        out(self, [m, n, c], [mn, nc, mc]);
+                    }
+                }
+                _ => {
+                    let [a, b, c] = v;
+                    let [ab, bc, ca] = e;
+                    let m = [ab, bc, ca].map(|x| self.midpoint(x as usize, view, refine));
+                    let (mn, no, om) = (self.inner(m[0], m[1]), self.inner(m[1], m[2]), self.inner(m[2], m[0]));
+                    let (am, mb) = (self.half(ab, a), self.half(ab, b));
+                    let (bn, nc) = (self.half(bc, b), self.half(bc, c));
+                    let (co, oa) = (self.half(ca, c), self.half(ca, a));
+                    out(self, [a, m[0], m[2]], [am, om, oa]);
+                    out(self, [m[0], b, m[1]], [mb, bn, mn]);
+                    out(self, [m[2], m[1], c], [no, nc, co]);
+                    out(self, [m[0], m[1], m[2]], [mn, no, om]);
+                }
+            }
+        }
+    }
+
+    fn finish(self) -> Tessellation {
+        let mut mesh = self.mesh;
+        mesh.indices = self.tris.iter().flat_map(|t| t.v).collect();
+        Tessellation { mesh, group: self.group, normal: self.normal }
+    }
+}
+
+impl Tessellation {
+    /// The mesh displaced: each vertex moved along its group's smoothed normal by `scale` ×
+    /// its group's mean height (a non-finite height counts as 0), then given the displaced
+    /// surface's normal (area-weighted over the group's triangles). `height(uv, footprint)`
+    /// reads the map at texture coordinates `uv` over `footprint` (the mean length, in texture
+    /// coordinates, of the vertex's edges). Tangents are dropped (made again where a normal
+    /// map needs them); texture coordinates and colours are kept.
+    pub fn displace(&self, height: impl Fn(Vec2, f32) -> f32 + Sync, scale: f32) -> Mesh {
+        let m = &self.mesh;
+        let groups = self.normal.len();
+        let mut footprint = vec![(0.0f32, 0u32); m.positions.len()];
+        if !m.uvs.is_empty() {
+            for t in m.indices.chunks_exact(3) {
+                for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                    let d = m.uvs[a as usize].distance(m.uvs[b as usize]);
+                    for v in [a, b] {
+                        let f = &mut footprint[v as usize];
+                        *f = (f.0 + d, f.1 + 1);
+                    }
+                }
+            }
+        }
+        let heights: Vec<f32> = (0..m.positions.len())
+            .into_par_iter()
+            .map(|k| match m.uvs.get(k) {
+                Some(&uv) => {
+                    let (sum, n) = footprint[k];
+                    height(uv, if n > 0 { sum / n as f32 } else { 0.0 })
+                }
+                None => 0.0,
+            })
+            .collect();
+        let mut sum = vec![(0.0f64, 0u32); groups];
+        for (k, &g) in self.group.iter().enumerate() {
+            let h = heights[k];
+            let s = &mut sum[g as usize];
+            *s = (s.0 + if h.is_finite() { f64::from(h) } else { 0.0 }, s.1 + 1);
+        }
+        let mut out = m.clone();
+        out.tangents.clear();
+        // One displaced position per group, from its one undisplaced position.
+        let mut moved: Vec<Option<Vec3>> = vec![None; groups];
+        for (k, &g) in self.group.iter().enumerate() {
+            out.positions[k] = *moved[g as usize].get_or_insert_with(|| {
+                let (s, n) = sum[g as usize];
+                let h = (s / f64::from(n.max(1))) as f32;
+                let to = m.positions[k] + self.normal[g as usize] * (scale * h);
+                if to.is_finite() { to } else { m.positions[k] }
+            });
+        }
+        // The displaced surface's normals, one per group.
+        let mut face = vec![Vec3::ZERO; groups];
+        for t in out.indices.chunks_exact(3) {
+            let [a, b, c] = [0, 1, 2].map(|i| t[i] as usize);
+            let n = (out.positions[b] - out.positions[a]).cross(out.positions[c] - out.positions[a]);
+            for v in [a, b, c] {
+                face[self.group[v] as usize] += n;
+            }
+        }
+        out.normals = self
+            .group
+            .iter()
+            .enumerate()
+            .map(|(k, &g)| face[g as usize].try_normalize().unwrap_or_else(|| m.normals.get(k).copied().unwrap_or(Vec3::Y)))
+            .collect();
+        out
+    }
 }
 
 /// The vertices of `mesh` grouped by position: for each vertex, its group, and how many groups.
@@ -107,54 +546,6 @@ fn weld(mesh: &Mesh) -> (Vec<usize>, usize) {
     (group, first.len())
 }
 
-/// `mesh` displaced: each vertex moved along its group's smoothed normal by `scale` × its
-/// group's mean `height` (a non-finite height counts as 0), then given the displaced surface's
-/// normal (area-weighted over the group's triangles). Tangents are dropped (made again where a
-/// normal map needs them). Texture coordinates and colours are kept.
-pub fn displace(mesh: &Mesh, height: impl Fn(Vec2) -> f32, scale: f32) -> Mesh {
-    let (group, count) = weld(mesh);
-    let mut normal = vec![Vec3::ZERO; count];
-    let mut sum = vec![0.0f64; count];
-    let mut members = vec![0u32; count];
-    for (k, &g) in group.iter().enumerate() {
-        normal[g] += mesh.normals.get(k).copied().unwrap_or(Vec3::ZERO);
-        let h = mesh.uvs.get(k).map_or(0.0, |&uv| height(uv));
-        sum[g] += if h.is_finite() { f64::from(h) } else { 0.0 };
-        members[g] += 1;
-    }
-    let mut out = mesh.clone();
-    out.tangents.clear();
-    // One displaced position per group, from its first vertex: every vertex of the group gets
-    // the same bits, so no edge is split apart.
-    let mut moved: Vec<Option<Vec3>> = vec![None; count];
-    for (k, &g) in group.iter().enumerate() {
-        let p = *moved[g].get_or_insert_with(|| {
-            let n = normal[g].normalize_or_zero();
-            let h = (sum[g] / f64::from(members[g].max(1))) as f32;
-            let to = mesh.positions[k] + n * (scale * h);
-            if to.is_finite() { to } else { mesh.positions[k] }
-        });
-        out.positions[k] = p;
-    }
-    // The displaced surface's normals, one per group.
-    let mut face = vec![Vec3::ZERO; count];
-    for t in out.indices.chunks_exact(3) {
-        let [a, b, c] = [0, 1, 2].map(|i| t[i] as usize);
-        let n = (out.positions[b] - out.positions[a]).cross(out.positions[c] - out.positions[a]);
-        for v in [a, b, c] {
-            face[group[v]] += n;
-        }
-    }
-    out.normals = group
-        .iter()
-        .enumerate()
-        .map(|(k, &g)| {
-            face[g].try_normalize().unwrap_or_else(|| mesh.normals.get(k).copied().unwrap_or(Vec3::Y))
-        })
-        .collect();
-    out
-}
-
 /// Every undirected edge of `mesh` by its end positions (bit for bit), with how many triangles
 /// use it: in a closed, crack-free mesh every count is 2.
 pub fn edge_uses(mesh: &Mesh) -> HashMap<([u32; 3], [u32; 3]), u32> {
@@ -170,66 +561,4 @@ pub fn edge_uses(mesh: &Mesh) -> HashMap<([u32; 3], [u32; 3]), u32> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::primitives;
-
-    #[test]
-    fn each_level_quadruples_the_triangles_and_shares_midpoints() {
-        let plane = primitives::plane([2.0, 2.0], [1.0, 1.0]);
-        for levels in 0..4 {
-            let m = subdivide(&plane, levels);
-            assert_eq!(m.triangle_count(), 2 * 4usize.pow(levels));
-            m.check().expect("a valid mesh");
-            // A (k + 1)² grid of vertices: every midpoint made once.
-            let k = 1usize << levels;
-            assert_eq!(m.positions.len(), (k + 1) * (k + 1), "level {levels}");
-        }
-        let m = subdivide(&plane, 1);
-        // The diagonal's midpoint is the centre, with the mean coordinates.
-        let centre = m.positions.iter().position(|p| *p == Vec3::ZERO).unwrap();
-        assert_eq!(m.uvs[centre], Vec2::splat(0.5));
-    }
-
-    #[test]
-    fn closed_meshes_stay_closed_when_displaced_across_seams_and_poles() {
-        // A height that differs on the two sides of every seam (u = 0 against u = 1, and the
-        // sphere's poles, where every vertex has another u).
-        let bumpy = |uv: Vec2| (uv.x * 7.0).sin() * 0.5 + uv.y * uv.y;
-        for mesh in [primitives::uv_sphere(1.0, 12, 6), primitives::cuboid([1.0, 2.0, 0.5])] {
-            for levels in [0, 1, 3] {
-                let d = displace(&subdivide(&mesh, levels), bumpy, 0.3);
-                let uses = edge_uses(&d);
-                assert!(
-                    uses.values().all(|&n| n == 2),
-                    "level {levels}: an edge not shared by two triangles"
-                );
-                assert!(d.positions.iter().all(|p| p.is_finite()));
-                assert!(d.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
-            }
-        }
-    }
-
-    #[test]
-    fn a_constant_height_grows_the_sphere_and_zero_or_nan_moves_nothing() {
-        let sphere = subdivide(&primitives::uv_sphere(1.0, 16, 8), 2);
-        let grown = displace(&sphere, |_| 1.0, 0.25);
-        for (p, q) in grown.positions.iter().zip(&sphere.positions) {
-            // The smoothed normals of a sphere are radial: every radius grows by 0.25.
-            assert!((p.length() - q.length() - 0.25).abs() < 1e-5, "{} from {}", p.length(), q.length());
-        }
-        // Welding moves vertices that were one position to the same bits, by at most 10⁻⁶ of
-        // the extent; nothing else moves.
-        let moved = |d: &Mesh| {
-            d.positions
-                .iter()
-                .zip(&sphere.positions)
-                .map(|(p, q)| (*p - *q).abs().max_element())
-                .fold(0.0, f32::max)
-        };
-        for (h, name) in [(0.0f32, "zero"), (f32::NAN, "NaN"), (f32::INFINITY, "infinite")] {
-            assert!(moved(&displace(&sphere, |_| h, 1.0)) <= 1e-6, "{name} height");
-        }
-        assert!(moved(&displace(&sphere, |_| 1.0, 0.0)) <= 1e-6, "scale 0");
-    }
-}
+mod tests;

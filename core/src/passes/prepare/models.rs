@@ -167,7 +167,7 @@ pub(super) fn build(
                     );
                     let room = limits.max_triangles.saturating_sub(total);
                     let pointers = [pointer.as_str(), map_pointer.as_str()];
-                    let (mesh, made) = displaced(&mesh, model, d, camera, maps, room, pointers)?;
+                    let (mesh, made) = displaced(&mesh, model, d, camera, maps, room, pointers, cancel)?;
                     tessellated += made;
                     mesh
                 }
@@ -199,55 +199,21 @@ pub(super) fn build(
     Ok(Models { objects, layers, warnings, tessellated })
 }
 
-/// The subdivision level at which `mesh`, placed by `model`, has no edge longer than
-/// `max_edge_px` pixels in `view` (0 to 8; edges with an end behind the eye are not measured).
-fn level_for(mesh: &Mesh, model: Mat4, view: &View, max_edge_px: f32) -> u32 {
-    let mvp = (view.view_proj * model.as_dmat4()).as_mat4();
-    let half = Vec2::new(view.width as f32, view.height as f32) * 0.5;
-    let screen: Vec<Option<Vec2>> = mesh
-        .positions
-        .iter()
-        .map(|&p| {
-            let c = mvp * p.extend(1.0);
-            (c.w > 1e-6).then(|| Vec2::new(c.x, c.y) / c.w * half)
-        })
-        .collect();
-    let mut longest = 0.0f32;
-    for t in mesh.indices.chunks_exact(3) {
-        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            if let (Some(Some(a)), Some(Some(b))) = (screen.get(a as usize), screen.get(b as usize)) {
-                longest = longest.max(a.distance(*b));
-            }
-        }
-    }
-    if !(longest.is_finite() && longest > max_edge_px) {
-        return 0;
-    }
-    (longest / max_edge_px).log2().ceil().clamp(0.0, 8.0) as u32
-}
-
-/// `mesh` (placed by `model`) subdivided and displaced as `d` says, and how many triangles that
-/// made; refused (at the object's pointer) before anything is allocated when the subdivided
-/// mesh would pass `room` triangles. `pointers`: the object's and the displacement map's.
+/// `mesh` (placed by `model`) tessellated for `view` and displaced as `d` says, and how many
+/// triangles that made (0, and the mesh as it was, when the view cannot see it); refused (at
+/// the object's pointer) before a tessellation pass allocates more than `room` triangles.
+/// `pointers`: the object's and the displacement map's.
+#[allow(clippy::too_many_arguments)]
 fn displaced(
     mesh: &Arc<Mesh>,
     model: Mat4,
     d: &scene::Displacement,
-    camera: &View,
+    view: &View,
     maps: &mut MapTable<'_>,
     room: u64,
     [pointer, map_pointer]: [&str; 2],
+    cancel: &Cancel,
 ) -> Result<(Arc<Mesh>, u64)> {
-    let level = d.level.unwrap_or_else(|| level_for(mesh, model, camera, d.max_edge_px)).min(8);
-    let made = (mesh.triangle_count() as u64).saturating_mul(4u64.pow(level));
-    if made > room {
-        return Err(Error::Limit {
-            pointer: pointer.into(),
-            what: "triangles after tessellation for displacement",
-            actual: made,
-            limit: room,
-        });
-    }
     let t = scene::TextureRef {
         map: d.map.clone(),
         filter: scene::Filter::Trilinear,
@@ -256,20 +222,33 @@ fn displaced(
         data: true,
     };
     let binding = maps.bind(&t).map_err(|e| with_pointer(e, map_pointer))?;
-    let fine = tessellate::subdivide(mesh, level);
-    let Some(texture) = maps.maps.get(binding.map as usize) else { return Ok((Arc::new(fine), made)) };
-    // The map is read at the level of detail of the final edges: their mean length in texture
-    // coordinates.
-    let uv_edges: (f32, u32) = fine.indices.chunks_exact(3).take(4096).fold((0.0, 0), |(sum, n), t| {
-        match (fine.uvs.get(t[0] as usize), fine.uvs.get(t[1] as usize)) {
-            (Some(a), Some(b)) => (sum + a.distance(*b), n + 1),
-            _ => (sum, n),
-        }
+    let texture = maps.maps.get(binding.map as usize);
+    // How far the displacement can move a vertex: the frustum test's margin.
+    let highest = texture.and_then(|t| t.levels.first()).map_or(0.0, |l| {
+        l.texels.iter().map(|t| t[0].abs()).filter(|h| h.is_finite()).fold(0.0, f32::max)
     });
-    let footprint = if uv_edges.1 > 0 { uv_edges.0 / uv_edges.1 as f32 } else { 0.0 };
-    let (dx, dy) = (Vec2::new(footprint, 0.0), Vec2::new(0.0, footprint));
-    let height = |uv: Vec2| texture.sample(&binding.sampler, uv, dx, dy)[0];
-    Ok((Arc::new(tessellate::displace(&fine, height, d.scale)), made))
+    let object_view = tessellate::ObjectView::new(
+        (view.view_proj * model.as_dmat4()).as_mat4(),
+        model.inverse().transform_point3(view.eye).extend(1.0),
+        Vec2::new(view.width as f32, view.height as f32),
+        d.scale.abs() * highest,
+    );
+    let refine = match d.level {
+        Some(level) => tessellate::Refine::Levels(level.min(8)),
+        None => tessellate::Refine::MaxEdgePx(d.max_edge_px),
+    };
+    let Some(fine) = tessellate::tessellate(mesh, &object_view, refine, room, cancel).map_err(|e| with_pointer(e, pointer))?
+    else {
+        return Ok((mesh.clone(), 0));
+    };
+    let made = fine.mesh.triangle_count() as u64;
+    let Some(texture) = texture else { return Ok((Arc::new(fine.mesh), made)) };
+    // The map is read at the level of detail of the final edges around each vertex.
+    let height = |uv: Vec2, footprint: f32| {
+        let (dx, dy) = (Vec2::new(footprint, 0.0), Vec2::new(0.0, footprint));
+        texture.sample(&binding.sampler, uv, dx, dy)[0]
+    };
+    Ok((Arc::new(fine.displace(height, d.scale)), made))
 }
 
 /// `mesh`, with MikkTSpace tangents if `material` has a tangent-space normal map and the mesh
