@@ -75,10 +75,11 @@ impl ObjectView {
     /// `size` in pixels, and a frustum grown by `reach` object units.
     pub fn new(clip: Mat4, eye: Vec4, size: Vec2, reach: f32) -> Self {
         let r = [clip.row(0), clip.row(1), clip.row(2), clip.row(3)];
-        let planes = [r[3] + r[0], r[3] - r[0], r[3] + r[1], r[3] - r[1], r[3] + r[2], r[3] - r[2]].map(|p| {
-            let n = p.xyz().length();
-            if n > 0.0 && n.is_finite() { p / n } else { Vec4::new(0.0, 0.0, 0.0, 1.0) }
-        });
+        let planes =
+            [r[3] + r[0], r[3] - r[0], r[3] + r[1], r[3] - r[1], r[3] + r[2], r[3] - r[2]].map(|p| {
+                let n = p.xyz().length();
+                if n > 0.0 && n.is_finite() { p / n } else { Vec4::new(0.0, 0.0, 0.0, 1.0) }
+            });
         ObjectView { clip, eye, half_size: size * 0.5, reach: reach.abs(), planes }
     }
 
@@ -106,7 +107,8 @@ impl ObjectView {
         if da < 0.0 && db < 0.0 {
             return 0.0;
         }
-        let cut = |inside: Vec4, d_in: f32, outside: Vec4, d_out: f32| inside.lerp(outside, d_in / (d_in - d_out));
+        let cut =
+            |inside: Vec4, d_in: f32, outside: Vec4, d_out: f32| inside.lerp(outside, d_in / (d_in - d_out));
         let (a, b) = if da < 0.0 {
             (cut(b, db, a, da), b)
         } else if db < 0.0 {
@@ -311,7 +313,7 @@ impl Work {
         let length = pa.distance(pb);
         // Every point of a triangle is within its longest edge's length of that edge's
         // midpoint: so a seen triangle's longest edge is seen.
-        if !(length > 0.0) || !view.sees((pa + pb) * 0.5, 1.5 * length) {
+        if length.is_nan() || length <= 0.0 || !view.sees((pa + pb) * 0.5, 1.5 * length) {
             return false;
         }
         let away = |v: usize| {
@@ -351,7 +353,8 @@ impl Work {
         }
         let (ga, gb) = (self.group[i], self.group[j]);
         let fresh = self.normal.len() as u32;
-        let g = if edge.seam { *self.seam_mids.entry((ga.min(gb), ga.max(gb))).or_insert(fresh) } else { fresh };
+        let g =
+            if edge.seam { *self.seam_mids.entry((ga.min(gb), ga.max(gb))).or_insert(fresh) } else { fresh };
         if g == fresh {
             let (na, nb) = (self.normal[ga as usize], self.normal[gb as usize]);
             self.normal.push((na + nb).normalize_or(na));
@@ -404,7 +407,8 @@ impl Work {
                     let m = self.midpoint(ab as usize, view, refine);
                     let n = self.midpoint(bc as usize, view, refine);
                     let mn = self.inner(m, n);
-                    let (am, mb, bn, nc) = (self.half(ab, a), self.half(ab, b), self.half(bc, b), self.half(bc, c));
+                    let (am, mb, bn, nc) =
+                        (self.half(ab, a), self.half(ab, b), self.half(bc, b), self.half(bc, c));
                     out(self, [m, b, n], [mb, bn, mn]);
                     // The quadrangle a m n c, cut along its shorter diagonal.
                     let p = |x: u32| self.mesh.positions[x as usize];
@@ -422,7 +426,8 @@ impl Work {
                     let [a, b, c] = v;
                     let [ab, bc, ca] = e;
                     let m = [ab, bc, ca].map(|x| self.midpoint(x as usize, view, refine));
-                    let (mn, no, om) = (self.inner(m[0], m[1]), self.inner(m[1], m[2]), self.inner(m[2], m[0]));
+                    let (mn, no, om) =
+                        (self.inner(m[0], m[1]), self.inner(m[1], m[2]), self.inner(m[2], m[0]));
                     let (am, mb) = (self.half(ab, a), self.half(ab, b));
                     let (bn, nc) = (self.half(bc, b), self.half(bc, c));
                     let (co, oa) = (self.half(ca, c), self.half(ca, a));
@@ -505,7 +510,11 @@ impl Tessellation {
             .group
             .iter()
             .enumerate()
-            .map(|(k, &g)| face[g as usize].try_normalize().unwrap_or_else(|| m.normals.get(k).copied().unwrap_or(Vec3::Y)))
+            .map(|(k, &g)| {
+                face[g as usize]
+                    .try_normalize()
+                    .unwrap_or_else(|| m.normals.get(k).copied().unwrap_or(Vec3::Y))
+            })
             .collect();
         out
     }

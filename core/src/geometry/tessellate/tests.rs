@@ -42,7 +42,13 @@ fn closed_meshes_stay_closed_when_displaced_across_seams_and_poles() {
     for mesh in [primitives::uv_sphere(1.0, 12, 6), primitives::cuboid([1.0, 2.0, 0.5])] {
         let mut made = Vec::new();
         for levels in [0, 1, 3] {
-            let t = tessellate(&mesh, &ObjectView::everywhere(), Refine::Levels(levels), u64::MAX, &Cancel::new());
+            let t = tessellate(
+                &mesh,
+                &ObjectView::everywhere(),
+                Refine::Levels(levels),
+                u64::MAX,
+                &Cancel::new(),
+            );
             made.push((format!("level {levels}"), t.unwrap().unwrap()));
         }
         // Adaptive, close up and over an edge: the level varies across the mesh, from many
@@ -73,7 +79,8 @@ fn adaptive_edges_end_no_longer_than_asked_where_seen_and_coarser_behind() {
     for tri in m.indices.chunks_exact(3) {
         for (a, b) in [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])] {
             let px = view.pixels(clip(a), clip(b));
-            let faces = |v: u32| m.positions[v as usize].normalize().dot((eye - m.positions[v as usize]).normalize());
+            let faces =
+                |v: u32| m.positions[v as usize].normalize().dot((eye - m.positions[v as usize]).normalize());
             if faces(a) > 0.0 || faces(b) > 0.0 {
                 front = front.max(px);
             } else if faces(a) < AWAY && faces(b) < AWAY {
@@ -85,7 +92,12 @@ fn adaptive_edges_end_no_longer_than_asked_where_seen_and_coarser_behind() {
     assert!(back <= 3.0 * BACK_COARSER && back > 3.0, "behind, edges up to {back} px");
     // Uniform refinement to the same front edges would make several times as many.
     let uniform = subdivide(&sphere, (0..).find(|&l| subdivide_ok(&sphere, &view, l, 3.0)).unwrap());
-    assert!(m.triangle_count() * 2 < uniform.triangle_count(), "{} against {}", m.triangle_count(), uniform.triangle_count());
+    assert!(
+        m.triangle_count() * 2 < uniform.triangle_count(),
+        "{} against {}",
+        m.triangle_count(),
+        uniform.triangle_count()
+    );
 }
 
 /// Whether `levels` uniform halvings leave no edge longer than `px` in `view`.
@@ -102,16 +114,18 @@ fn a_mesh_the_view_cannot_see_is_not_tessellated() {
     let sphere = primitives::uv_sphere(1.0, 16, 8);
     // Behind the eye, and far off to the side.
     let behind = ObjectView::new(
-        (perspective(50.0, 1.0, 0.1, 100.0) * look_at(DVec3::new(0.0, 0.0, -3.0), DVec3::new(0.0, 0.0, -10.0), DVec3::Y).unwrap())
-            .as_mat4(),
+        (perspective(50.0, 1.0, 0.1, 100.0)
+            * look_at(DVec3::new(0.0, 0.0, -3.0), DVec3::new(0.0, 0.0, -10.0), DVec3::Y).unwrap())
+        .as_mat4(),
         Vec4::new(0.0, 0.0, -3.0, 1.0),
         Vec2::splat(256.0),
         0.0,
     );
     assert!(adaptive(&sphere, &behind, 1.0).is_none());
     let aside = ObjectView::new(
-        (perspective(50.0, 1.0, 0.1, 100.0) * look_at(DVec3::new(30.0, 0.0, 3.0), DVec3::new(30.0, 0.0, 0.0), DVec3::Y).unwrap())
-            .as_mat4(),
+        (perspective(50.0, 1.0, 0.1, 100.0)
+            * look_at(DVec3::new(30.0, 0.0, 3.0), DVec3::new(30.0, 0.0, 0.0), DVec3::Y).unwrap())
+        .as_mat4(),
         Vec4::new(30.0, 0.0, 3.0, 1.0),
         Vec2::splat(256.0),
         0.0,
@@ -126,7 +140,8 @@ fn a_mesh_the_view_cannot_see_is_not_tessellated() {
 fn a_pass_over_the_room_is_refused_before_it_allocates() {
     let sphere = primitives::uv_sphere(1.0, 16, 8);
     let n = sphere.triangle_count() as u64;
-    let refuse = |room| tessellate(&sphere, &ObjectView::everywhere(), Refine::Levels(3), room, &Cancel::new());
+    let refuse =
+        |room| tessellate(&sphere, &ObjectView::everywhere(), Refine::Levels(3), room, &Cancel::new());
     assert!(refuse(n * 64).unwrap().is_some());
     match refuse(n * 64 - 1) {
         Err(Error::Limit { actual, limit, .. }) => assert_eq!((actual, limit), (n * 64, n * 64 - 1)),
@@ -143,7 +158,9 @@ fn a_pass_over_the_room_is_refused_before_it_allocates() {
 #[test]
 fn a_constant_height_grows_the_sphere_and_zero_or_nan_moves_nothing() {
     let sphere = primitives::uv_sphere(1.0, 16, 8);
-    let t = tessellate(&sphere, &ObjectView::everywhere(), Refine::Levels(2), u64::MAX, &Cancel::new()).unwrap().unwrap();
+    let t = tessellate(&sphere, &ObjectView::everywhere(), Refine::Levels(2), u64::MAX, &Cancel::new())
+        .unwrap()
+        .unwrap();
     let plain = &t.mesh;
     let grown = t.displace(|_, _| 1.0, 0.25);
     for (p, q) in grown.positions.iter().zip(&plain.positions) {

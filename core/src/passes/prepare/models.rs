@@ -224,9 +224,9 @@ fn displaced(
     let binding = maps.bind(&t).map_err(|e| with_pointer(e, map_pointer))?;
     let texture = maps.maps.get(binding.map as usize);
     // How far the displacement can move a vertex: the frustum test's margin.
-    let highest = texture.and_then(|t| t.levels.first()).map_or(0.0, |l| {
-        l.texels.iter().map(|t| t[0].abs()).filter(|h| h.is_finite()).fold(0.0, f32::max)
-    });
+    let highest = texture
+        .and_then(|t| t.levels.first())
+        .map_or(0.0, |l| l.texels.iter().map(|t| t[0].abs()).filter(|h| h.is_finite()).fold(0.0, f32::max));
     let object_view = tessellate::ObjectView::new(
         (view.view_proj * model.as_dmat4()).as_mat4(),
         model.inverse().transform_point3(view.eye).extend(1.0),
@@ -237,7 +237,8 @@ fn displaced(
         Some(level) => tessellate::Refine::Levels(level.min(8)),
         None => tessellate::Refine::MaxEdgePx(d.max_edge_px),
     };
-    let Some(fine) = tessellate::tessellate(mesh, &object_view, refine, room, cancel).map_err(|e| with_pointer(e, pointer))?
+    let Some(fine) = tessellate::tessellate(mesh, &object_view, refine, room, cancel)
+        .map_err(|e| with_pointer(e, pointer))?
     else {
         return Ok((mesh.clone(), 0));
     };
