@@ -280,14 +280,19 @@ fn bumped_normals_agree_with_the_finely_displaced_surface() {
 }
 
 /// Coverage follows the displaced geometry: a constant height of 1 times 0.2 covers what a
-/// plain sphere of radius 1.2 covers (to the pixels along its edge), where a bump by the same
-/// map covers what the plain sphere of radius 1 does.
+/// plain sphere of radius 1.2 covers (to the pixels along its edge; a finely made one, since
+/// tessellation rounds the sphere's 24 × 12 facets), where a bump by the same map covers what
+/// the plain sphere of radius 1 does.
 #[test]
 fn a_constant_displacement_covers_the_grown_sphere() {
     let with = |radius: f32, material: Value| {
         let mut doc = scene([0.0, 0.0, 3.5], material);
         doc["maps"]["one"] = json!({ "noise": { "size": 4, "scale": 1, "octaves": 1, "seed": 1, "low": [1, 1, 1], "high": [1, 1, 1] } });
         doc["objects"][0]["mesh"]["sphere"]["radius"] = json!(radius);
+        if radius > 1.0 {
+            doc["objects"][0]["mesh"]["sphere"]["segments"] = json!(256);
+            doc["objects"][0]["mesh"]["sphere"]["rings"] = json!(128);
+        }
         coverage(&render(&doc, &Limits::default()).unwrap().image.pixels)
     };
     let grown = with(1.2, json!({ "color": [1, 1, 1] }));
@@ -296,7 +301,7 @@ fn a_constant_displacement_covers_the_grown_sphere() {
         json!({ "color": [1, 1, 1], "displacement": { "map": "one", "scale": 0.2, "max_edge_px": 2 } }),
     );
     // The sphere's edge is about 2π · 62 px long; the tessellated edge may differ by a pixel.
-    // Measured: 12 116 pixels against 12 100.
+    // Measured: 12 310 pixels against 12 334.
     assert!(displaced.abs_diff(grown) < 120, "displaced {displaced}, sphere of 1.2 {grown}");
     assert!(displaced > with(1.0, json!({ "color": [1, 1, 1] })) + 2000);
 }

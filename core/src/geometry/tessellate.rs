@@ -11,9 +11,14 @@
 //! [`Tessellation::displace`] moves every vertex along its smoothed normal by `scale` × the
 //! height the map gives, and gives the displaced surface's normals.
 //!
+//! **Smooth.** A midpoint is put on the surface the vertex normals describe
+//! ([`curved_midpoint`]), not on the flat triangle: a sphere of a few hundred triangles,
+//! refined, is round, and its displaced normals show the map, not the facets it was made of.
+//! Hard edges (a box's: one position, several normals) stay straight.
+//!
 //! **Crack-free, by construction.** Whether an edge is halved depends on nothing but its two
-//! end positions (and the view), computed the same way whichever triangle asks, so the two
-//! triangles of an edge split it alike and make its midpoint at the same bits. Vertices at one
+//! end positions and normals (and the view), computed the same way whichever triangle asks, so
+//! the two triangles of an edge split it alike and make its midpoint at the same bits. Vertices at one
 //! position (a UV seam, a sphere's pole, a box's edges; "one" to 10⁻⁶ of the mesh's extent) are
 //! welded into one *group* first: a group is displaced along one normal by one height (the mean
 //! of its vertices') to one position. The two sides of a seam are separate edges with their
@@ -41,6 +46,26 @@ pub const BACK_COARSER: f32 = 4.0;
 /// An end faces away when the cosine between its normal and the direction to the eye is below
 /// this (about 14° past the silhouette: displacement tilts normals near it).
 const AWAY: f32 = -0.25;
+
+/// Two normals are one when their cosine is at least this (0.8°).
+const SAME_NORMAL: f32 = 0.9999;
+
+/// The midpoint of the edge from `a` to `b` (unit normals `na`, `nb`) on the smooth surface
+/// the normals describe, not on the flat triangle: the straight midpoint moved towards the mean
+/// of its projections onto the two ends' tangent planes (Phong tessellation's construction), by
+/// the factor 1 / (c (1 + c)), c = cos(θ/2) for normals θ apart, that puts the midpoint of a
+/// circle's chord on the circle (½ for a flat place). Normals more than 90° apart give the
+/// straight midpoint. Symmetric in the two ends, to the bit.
+fn curved_midpoint(a: Vec3, na: Vec3, b: Vec3, nb: Vec3) -> Vec3 {
+    let m = (a + b) * 0.5;
+    let c = ((1.0 + na.dot(nb)) * 0.5).max(0.0).sqrt();
+    if c.is_nan() || c < std::f32::consts::FRAC_1_SQRT_2 {
+        return m;
+    }
+    let on_a = m - na * (m - a).dot(na);
+    let on_b = m - nb * (m - b).dot(nb);
+    m + ((on_a + on_b) * 0.5 - m) / (c * (1.0 + c))
+}
 
 /// The most passes of adaptive refinement: an edge is halved at most this many times.
 pub const MAX_PASSES: u32 = 10;
@@ -170,6 +195,9 @@ struct Work {
     clip: Vec<Vec4>,
     group: Vec<u32>,
     normal: Vec<Vec3>,
+    /// Each group's vertices have one normal (within 0.8°): a smooth place, where midpoints
+    /// are curved; not at a hard edge (a box's), where they stay on the straight edge.
+    smooth: Vec<bool>,
     edges: Vec<Edge>,
     tris: Vec<Tri>,
     /// The midpoint group of each halved seam edge, by its ends' groups.
@@ -244,6 +272,12 @@ impl Work {
             normal[g] += mesh.normals.get(k).copied().unwrap_or(Vec3::ZERO);
         }
         let normal: Vec<Vec3> = normal.into_iter().map(Vec3::normalize_or_zero).collect();
+        let mut smooth = vec![!mesh.normals.is_empty(); groups];
+        for (k, &g) in group.iter().enumerate() {
+            if let Some(n) = mesh.normals.get(k) {
+                smooth[g] &= n.dot(normal[g]) >= SAME_NORMAL;
+            }
+        }
         let group: Vec<u32> = group.into_iter().map(|g| g as u32).collect();
         // The edges: one per pair of vertices; the sides of a seam are other pairs at the same
         // two groups.
@@ -285,7 +319,7 @@ impl Work {
             Refine::MaxEdgePx(_) => mesh.positions.iter().map(|p| view.clip * p.extend(1.0)).collect(),
             Refine::Levels(_) => Vec::new(),
         };
-        Work { mesh, clip, group, normal, edges, tris, seam_mids: HashMap::new(), closed }
+        Work { mesh, clip, group, normal, smooth, edges, tris, seam_mids: HashMap::new(), closed }
     }
 
     /// Whether the view can see any triangle (each grown by the reach).
@@ -330,8 +364,15 @@ impl Work {
             return edge.mid;
         }
         let (i, j) = (edge.a as usize, edge.b as usize);
+        let (ga, gb) = (self.group[i], self.group[j]);
+        let (na, nb) = (self.normal[ga as usize], self.normal[gb as usize]);
         let m = &mut self.mesh;
-        m.positions.push((m.positions[i] + m.positions[j]) * 0.5);
+        let (pa, pb) = (m.positions[i], m.positions[j]);
+        m.positions.push(if self.smooth[ga as usize] && self.smooth[gb as usize] {
+            curved_midpoint(pa, na, pb, nb)
+        } else {
+            (pa + pb) * 0.5
+        });
         if let (Some(p), Some(q)) = (m.normals.get(i), m.normals.get(j)) {
             m.normals.push((*p + *q).normalize_or(*p));
         }
@@ -351,13 +392,12 @@ impl Work {
         if matches!(refine, Refine::MaxEdgePx(_)) {
             self.clip.push(view.clip * m.positions[mid as usize].extend(1.0));
         }
-        let (ga, gb) = (self.group[i], self.group[j]);
         let fresh = self.normal.len() as u32;
         let g =
             if edge.seam { *self.seam_mids.entry((ga.min(gb), ga.max(gb))).or_insert(fresh) } else { fresh };
         if g == fresh {
-            let (na, nb) = (self.normal[ga as usize], self.normal[gb as usize]);
             self.normal.push((na + nb).normalize_or(na));
+            self.smooth.push(self.smooth[ga as usize] && self.smooth[gb as usize]);
         }
         self.group.push(g);
         let kids = self.edges.len() as u32;

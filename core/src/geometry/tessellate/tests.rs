@@ -175,3 +175,24 @@ fn a_constant_height_grows_the_sphere_and_zero_or_nan_moves_nothing() {
     let subdivided = subdivide(&sphere, 2);
     assert_eq!(subdivided.positions, plain.positions);
 }
+
+#[test]
+fn midpoints_lie_on_the_smooth_surface_and_hard_edges_stay_straight() {
+    // A coarse sphere refined is round: its flat triangles' midpoints would sag by up to
+    // 1 − cos(15°) = 3.4 % of the radius.
+    let coarse = primitives::uv_sphere(1.0, 12, 6);
+    let round = subdivide(&coarse, 4);
+    let worst = round.positions.iter().map(|p| (p.length() - 1.0).abs()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "a radius off by {worst}");
+    // A box's faces stay flat: every vertex on the surface of the box.
+    let size = Vec3::new(1.0, 2.0, 0.5);
+    let boxy = subdivide(&primitives::cuboid(size.to_array()), 3);
+    for p in &boxy.positions {
+        let d = (p.abs() - size * 0.5).abs();
+        assert!(d.min_element() < 1e-6 && (p.abs() - size * 0.5).max_element() < 1e-6, "{p} off the box");
+    }
+    // The curved midpoint is symmetric to the bit.
+    let (a, b) = (Vec3::new(0.3, 0.9, 0.1), Vec3::new(-0.2, 0.7, 0.6));
+    let (na, nb) = (a.normalize(), b.normalize());
+    assert_eq!(curved_midpoint(a, na, b, nb).to_array(), curved_midpoint(b, nb, a, na).to_array());
+}
