@@ -200,6 +200,8 @@ struct Work {
     smooth: Vec<bool>,
     edges: Vec<Edge>,
     tris: Vec<Tri>,
+    /// The other triangle buffer: the last pass's triangles while a pass splits them.
+    spare: Vec<Tri>,
     /// The midpoint group of each halved seam edge, by its ends' groups.
     seam_mids: HashMap<(u32, u32), u32>,
     /// Every edge between two positions is used by exactly two triangles.
@@ -226,12 +228,14 @@ pub fn tessellate(
     };
     for _ in 0..passes {
         cancel.check()?;
-        let mut count = 0u64;
+        let (mut count, mut halved) = (0u64, 0usize);
         for t in 0..w.tris.len() {
             for k in 0..3 {
                 let e = w.tris[t].e[k] as usize;
                 if w.edges[e].mid == UNDECIDED {
-                    w.edges[e].mid = if w.halve(e, view, refine) { SPLIT } else { KEEP };
+                    let split = w.halve(e, view, refine);
+                    w.edges[e].mid = if split { SPLIT } else { KEEP };
+                    halved += usize::from(split);
                 }
                 count += u64::from(w.edges[e].mid != KEEP);
             }
@@ -248,7 +252,8 @@ pub fn tessellate(
                 limit: room,
             });
         }
-        w.split(count as usize, view, refine);
+        w.reserve(count as usize, halved);
+        w.split(view, refine);
     }
     Ok(Some(w.finish()))
 }
@@ -319,7 +324,18 @@ impl Work {
             Refine::MaxEdgePx(_) => mesh.positions.iter().map(|p| view.clip * p.extend(1.0)).collect(),
             Refine::Levels(_) => Vec::new(),
         };
-        Work { mesh, clip, group, normal, smooth, edges, tris, seam_mids: HashMap::new(), closed }
+        Work {
+            mesh,
+            clip,
+            group,
+            normal,
+            smooth,
+            edges,
+            tris,
+            spare: Vec::new(),
+            seam_mids: HashMap::new(),
+            closed,
+        }
     }
 
     /// Whether the view can see any triangle (each grown by the reach).
@@ -420,10 +436,32 @@ impl Work {
         (self.edges.len() - 1) as u32
     }
 
-    /// Every triangle split by its edges that were decided [`SPLIT`], into `count` triangles.
-    fn split(&mut self, count: usize, view: &ObjectView, refine: Refine) {
-        let old = std::mem::replace(&mut self.tris, Vec::with_capacity(count));
-        for Tri { v, e } in old {
+    /// Room for a pass that makes `count` triangles and halves `halved` edges, allocated once
+    /// (the triangle lists swap between two buffers).
+    fn reserve(&mut self, count: usize, halved: usize) {
+        let m = &mut self.mesh;
+        m.positions.reserve(halved);
+        let some = |n: usize| if n > 0 { halved } else { 0 };
+        m.normals.reserve(some(m.normals.len()));
+        m.uvs.reserve(some(m.uvs.len()));
+        m.uvs1.reserve(some(m.uvs1.len()));
+        m.colors.reserve(some(m.colors.len()));
+        m.tangents.reserve(some(m.tangents.len()));
+        self.clip.reserve(some(self.clip.len()));
+        self.group.reserve(halved);
+        self.normal.reserve(halved);
+        self.smooth.reserve(halved);
+        // Two halves for each halved edge, and one edge inside for each new triangle.
+        self.edges.reserve(2 * halved + (count - self.tris.len()));
+        self.spare.clear();
+        self.spare.reserve(count);
+        std::mem::swap(&mut self.tris, &mut self.spare);
+    }
+
+    /// Every triangle (now in `spare`) split by its edges decided [`SPLIT`] into `tris`.
+    fn split(&mut self, view: &ObjectView, refine: Refine) {
+        for i in 0..self.spare.len() {
+            let Tri { v, e } = self.spare[i];
             let split = e.map(|e| self.edges[e as usize].mid != KEEP);
             let out = |t: &mut Self, v: [u32; 3], e: [u32; 3]| t.tris.push(Tri { v, e });
             match split.iter().filter(|&&s| s).count() {
@@ -494,14 +532,14 @@ impl Tessellation {
     /// reads the map at texture coordinates `uv` over `footprint` (the mean length, in texture
     /// coordinates, of the vertex's edges). Tangents are dropped (made again where a normal
     /// map needs them); texture coordinates and colours are kept.
-    pub fn displace(&self, height: impl Fn(Vec2, f32) -> f32 + Sync, scale: f32) -> Mesh {
-        let m = &self.mesh;
-        let groups = self.normal.len();
-        let mut footprint = vec![(0.0f32, 0u32); m.positions.len()];
-        if !m.uvs.is_empty() {
-            for t in m.indices.chunks_exact(3) {
+    pub fn displace(self, height: impl Fn(Vec2, f32) -> f32 + Sync, scale: f32) -> Mesh {
+        let Tessellation { mut mesh, group, normal } = self;
+        let groups = normal.len();
+        let mut footprint = vec![(0.0f32, 0u32); mesh.positions.len()];
+        if !mesh.uvs.is_empty() {
+            for t in mesh.indices.chunks_exact(3) {
                 for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-                    let d = m.uvs[a as usize].distance(m.uvs[b as usize]);
+                    let d = mesh.uvs[a as usize].distance(mesh.uvs[b as usize]);
                     for v in [a, b] {
                         let f = &mut footprint[v as usize];
                         *f = (f.0 + d, f.1 + 1);
@@ -509,9 +547,10 @@ impl Tessellation {
                 }
             }
         }
-        let heights: Vec<f32> = (0..m.positions.len())
+        let uvs = &mesh.uvs;
+        let heights: Vec<f32> = (0..mesh.positions.len())
             .into_par_iter()
-            .map(|k| match m.uvs.get(k) {
+            .map(|k| match uvs.get(k) {
                 Some(&uv) => {
                     let (sum, n) = footprint[k];
                     height(uv, if n > 0 { sum / n as f32 } else { 0.0 })
@@ -519,44 +558,43 @@ impl Tessellation {
                 None => 0.0,
             })
             .collect();
+        drop(footprint);
         let mut sum = vec![(0.0f64, 0u32); groups];
-        for (k, &g) in self.group.iter().enumerate() {
+        for (k, &g) in group.iter().enumerate() {
             let h = heights[k];
             let s = &mut sum[g as usize];
             *s = (s.0 + if h.is_finite() { f64::from(h) } else { 0.0 }, s.1 + 1);
         }
-        let mut out = m.clone();
-        out.tangents.clear();
+        mesh.tangents = Vec::new();
         // One displaced position per group, from its one undisplaced position.
         let mut moved: Vec<Option<Vec3>> = vec![None; groups];
-        for (k, &g) in self.group.iter().enumerate() {
-            out.positions[k] = *moved[g as usize].get_or_insert_with(|| {
+        for (k, &g) in group.iter().enumerate() {
+            let p = mesh.positions[k];
+            mesh.positions[k] = *moved[g as usize].get_or_insert_with(|| {
                 let (s, n) = sum[g as usize];
                 let h = (s / f64::from(n.max(1))) as f32;
-                let to = m.positions[k] + self.normal[g as usize] * (scale * h);
-                if to.is_finite() { to } else { m.positions[k] }
+                let to = p + normal[g as usize] * (scale * h);
+                if to.is_finite() { to } else { p }
             });
         }
         // The displaced surface's normals, one per group.
         let mut face = vec![Vec3::ZERO; groups];
-        for t in out.indices.chunks_exact(3) {
+        for t in mesh.indices.chunks_exact(3) {
             let [a, b, c] = [0, 1, 2].map(|i| t[i] as usize);
-            let n = (out.positions[b] - out.positions[a]).cross(out.positions[c] - out.positions[a]);
+            let n = (mesh.positions[b] - mesh.positions[a]).cross(mesh.positions[c] - mesh.positions[a]);
             for v in [a, b, c] {
-                face[self.group[v] as usize] += n;
+                face[group[v] as usize] += n;
             }
         }
-        out.normals = self
-            .group
-            .iter()
-            .enumerate()
-            .map(|(k, &g)| {
-                face[g as usize]
-                    .try_normalize()
-                    .unwrap_or_else(|| m.normals.get(k).copied().unwrap_or(Vec3::Y))
-            })
-            .collect();
-        out
+        for (k, &g) in group.iter().enumerate() {
+            let before = mesh.normals.get(k).copied().unwrap_or(Vec3::Y);
+            let n = face[g as usize].try_normalize().unwrap_or(before);
+            match mesh.normals.get_mut(k) {
+                Some(slot) => *slot = n,
+                None => mesh.normals.push(n),
+            }
+        }
+        mesh
     }
 }
 

@@ -57,7 +57,7 @@ fn closed_meshes_stay_closed_when_displaced_across_seams_and_poles() {
             made.push((format!("from {eye} at {px} px"), adaptive(&mesh, &view_from(eye, 0.3), px).unwrap()));
         }
         for (what, t) in &made {
-            let d = t.displace(bumpy, 0.3);
+            let d = t.clone().displace(bumpy, 0.3);
             d.check().expect("a valid mesh");
             let uses = edge_uses(&d);
             assert!(uses.values().all(|&n| n == 2), "{what}: an edge not shared by two triangles");
@@ -162,15 +162,15 @@ fn a_constant_height_grows_the_sphere_and_zero_or_nan_moves_nothing() {
         .unwrap()
         .unwrap();
     let plain = &t.mesh;
-    let grown = t.displace(|_, _| 1.0, 0.25);
+    let grown = t.clone().displace(|_, _| 1.0, 0.25);
     for (p, q) in grown.positions.iter().zip(&plain.positions) {
         // The smoothed normals of a sphere are radial: every radius grows by 0.25.
         assert!((p.length() - q.length() - 0.25).abs() < 1e-5, "{} from {}", p.length(), q.length());
     }
     for (h, name) in [(0.0f32, "zero"), (f32::NAN, "NaN"), (f32::INFINITY, "infinite")] {
-        assert_eq!(t.displace(|_, _| h, 1.0).positions, plain.positions, "{name} height");
+        assert_eq!(t.clone().displace(|_, _| h, 1.0).positions, plain.positions, "{name} height");
     }
-    assert_eq!(t.displace(|_, _| 1.0, 0.0).positions, plain.positions, "scale 0");
+    assert_eq!(t.clone().displace(|_, _| 1.0, 0.0).positions, plain.positions, "scale 0");
     // Welding moved the seam's vertices by at most 10⁻⁶ of the extent, nothing else.
     let subdivided = subdivide(&sphere, 2);
     assert_eq!(subdivided.positions, plain.positions);
