@@ -58,6 +58,9 @@ pub(crate) struct TriFrame {
     uvs: [Vec2; 3],
     /// The surface derivatives `(P_u, P_v)`, if the coordinates are not degenerate.
     derivatives: Option<(Vec3, Vec3)>,
+    /// `P_u × P_v` and its length (where there are derivatives): the height kind's per-sample
+    /// work is then one cross product.
+    cross: (Vec3, f32),
 }
 
 impl TriFrame {
@@ -67,7 +70,35 @@ impl TriFrame {
         let uvs = triangle_uvs(s, &b.map, idx)?;
         let p = s.mesh.positions.as_slice();
         let derivatives = surface_derivatives([p[idx[0]], p[idx[1]], p[idx[2]]], uvs);
-        Some(TriFrame { uvs, derivatives })
+        let cross = derivatives.map_or((Vec3::ZERO, 0.0), |(pu, pv)| {
+            let c = pu.cross(pv);
+            (c, c.length())
+        });
+        Some(TriFrame { uvs, derivatives, cross })
+    }
+}
+
+/// A triangle's height-map stage: its surface derivatives and their cross product.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct HeightFrame {
+    pu: Vec3,
+    pv: Vec3,
+    cross: (Vec3, f32),
+}
+
+impl HeightFrame {
+    /// Blinn's normal for the interpolated normal `n` (of any length) and the height's slopes
+    /// `bu`, `bv` (scaled), or `None` where it is not finite and non-zero.
+    #[inline(always)]
+    pub(crate) fn bump(&self, n: Vec3, bu: f32, bv: f32) -> Option<Vec3> {
+        blinn_with(n, self.pu, self.pv, self.cross, bu, bv)
+    }
+}
+
+impl TriFrame {
+    /// The height-map stage of this triangle, if its coordinates are not degenerate.
+    pub(crate) fn height(&self) -> Option<HeightFrame> {
+        self.derivatives.map(|(pu, pv)| HeightFrame { pu, pv, cross: self.cross })
     }
 }
 
@@ -116,11 +147,23 @@ pub(crate) fn surface_derivatives(p: [Vec3; 3], uv: [Vec2; 3]) -> Option<(Vec3, 
 
 /// Blinn's perturbed normal for unit normal `n`, surface derivatives `pu`, `pv` and height
 /// derivatives `bu`, `bv` (see the module's docs), or `None` if it is not finite and non-zero.
+#[cfg(test)]
 pub(crate) fn blinn(n: Vec3, pu: Vec3, pv: Vec3, bu: f32, bv: f32) -> Option<Vec3> {
     let cross = pu.cross(pv);
+    blinn_with(n, pu, pv, (cross, cross.length()), bu, bv)
+}
+
+/// [`blinn`] with `P_u × P_v` and its length given. `n × (b_u P_v − b_v P_u)` is
+/// `b_u (n × P_v) − b_v (n × P_u)` in one cross product; and since every term is linear in
+/// `n`, a normal of any length gives that length times the unit normal's answer, the same
+/// direction: the interpolated normal need not be normalised first.
+#[inline(always)]
+fn blinn_with(n: Vec3, pu: Vec3, pv: Vec3, (cross, length): (Vec3, f32), bu: f32, bv: f32) -> Option<Vec3> {
     let sign = if cross.dot(n) < 0.0 { -1.0 } else { 1.0 };
-    let out = cross.length() * n + sign * (bu * n.cross(pv) - bv * n.cross(pu));
-    (out.is_finite() && out.length_squared() > 0.0).then_some(out)
+    let out = length * n + sign * n.cross(bu * pv - bv * pu);
+    // A NaN component makes the squared length NaN, an infinite one infinite: one test.
+    let l = out.length_squared();
+    (l > 0.0 && l.is_finite()).then_some(out)
 }
 
 impl Surface<'_> {
@@ -132,7 +175,6 @@ impl Surface<'_> {
     }
 
     fn try_bump(&self, maps: &Maps<'_>, b: &BumpMap, at: &BumpAt, n: Vec3, wv: [f32; 3]) -> Option<Vec3> {
-        let nn = n.try_normalize()?;
         let t = match at.texel {
             BumpTexel::Given(t) => t,
             BumpTexel::At(g, step) => {
@@ -147,12 +189,13 @@ impl Surface<'_> {
             BumpKind::Height => {
                 // The map holds the height's slopes ([`crate::texture::mip::slopes`]).
                 let (pu, pv) = at.frame.derivatives?;
-                blinn(nn, pu, pv, b.scale * t[0], b.scale * t[1])?
+                blinn_with(n, pu, pv, at.frame.cross, b.scale * t[0], b.scale * t[1])?
             }
             BumpKind::Vectors => {
-                nn + b.scale * Vec3::new(2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0)
+                n.try_normalize()? + b.scale * Vec3::new(2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0)
             }
             BumpKind::Normal => {
+                let nn = n.try_normalize()?;
                 let (x, y, z) = (2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0, 2.0 * t[2] - 1.0);
                 let (tangent, w) = match self.mesh.tangents.is_empty() {
                     false => {

@@ -6,7 +6,9 @@
 //! **Takes** a run whose bump map's coordinates are a plane (perspective-correct
 //! interpolation) and its texels; **gives** premultiplied colour per sample.
 
-use super::super::bump::{BumpAt, BumpTexel, TriFrame};
+use glam::Vec3;
+
+use super::super::bump::{BumpAt, BumpKind, BumpTexel, TriFrame};
 use super::super::{ShadeContext, Span};
 
 impl ShadeContext<'_> {
@@ -14,12 +16,24 @@ impl ShadeContext<'_> {
     #[inline(always)]
     pub(in crate::shade) fn bumped_span(&self, s: &Span<'_, '_>, texels: &[[f32; 4]], dst: &mut [[f32; 4]]) {
         let m = &s.surface.material;
-        let frame = m.maps.bump.and_then(|b| TriFrame::new(s.surface, &b, s.idx));
+        let Some(b) = m.maps.bump else { return };
+        let frame = TriFrame::new(s.surface, &b, s.idx);
         let base = m.color.extend(m.alpha);
+        // A height map's stage, inline: its triangle's derivatives found once for the run.
+        let height = frame.and_then(|f| f.height()).filter(|_| b.kind == BumpKind::Height);
         for ((o, i), texel) in dst.iter_mut().zip(s.span.clone()).zip(texels.iter()) {
             let x = s.row.x(i as u32);
-            let bumped = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
-            *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bumped);
+            *o = match (height, frame) {
+                (Some(h), _) => {
+                    let bump = |n: Vec3, _| h.bump(n, b.scale * texel[0], b.scale * texel[1]).unwrap_or(n);
+                    self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump)
+                }
+                (None, frame) => {
+                    let at = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
+                    let bump = |n, wv| at.map_or(n, |at| s.surface.bumped(&self.maps, &b, &at, n, wv));
+                    self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump)
+                }
+            };
         }
     }
 }

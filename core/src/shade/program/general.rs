@@ -8,7 +8,7 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::super::bump::{BumpAt, BumpTexel, TriFrame};
+use super::super::bump::{BumpAt, BumpMap, BumpTexel, TriFrame};
 use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
 use super::super::light::{SurfaceParams, blinn_phong};
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
@@ -65,14 +65,14 @@ impl ShadeContext<'_> {
         };
         let bumped = footprint.as_ref().filter(|_| bump.is_some()).and_then(at);
         let Some(t) = m.maps.color else {
-            return self.finish(s, idx, setup, [x, y], base, None, emitted, bumped);
+            return self.finish_bumped(s, idx, setup, [x, y], base, None, emitted, bumped);
         };
         if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
             if let Some(map) = self.maps.get(t.map) {
                 let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
-            return self.finish(s, idx, setup, [x, y], base, None, emitted, bumped);
+            return self.finish_bumped(s, idx, setup, [x, y], base, None, emitted, bumped);
         }
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
@@ -81,7 +81,48 @@ impl ShadeContext<'_> {
             base *= Vec4::from_array(texel);
         }
         let bumped = bump.and_then(|_| at(&g));
-        self.finish(s, idx, setup, [x, y], base, Some(g.w), emitted, bumped)
+        self.finish_bumped(s, idx, setup, [x, y], base, Some(g.w), emitted, bumped)
+    }
+
+    /// [`Self::finish`] with the bump stage of a sample at `bumped`; without one, the same
+    /// code as a program that has no bump stage at all.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn finish_bumped(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        xy: [f64; 2],
+        base: Vec4,
+        wv: Option<[f32; 3]>,
+        emitted: Vec3,
+        bumped: Option<BumpAt>,
+    ) -> [f32; 4] {
+        match (s.material.maps.bump.as_ref(), bumped) {
+            (Some(b), Some(at)) => self.finish_with_bump(s, idx, setup, xy, base, wv, emitted, b, &at),
+            _ => self.finish(s, idx, setup, xy, base, wv, emitted, |n, _| n),
+        }
+    }
+
+    /// [`Self::finish`] with bump map `b` at `at`, out of line: the code of the samples without
+    /// a bump stays as small as if there were none.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn finish_with_bump(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        setup: &TriSetup,
+        xy: [f64; 2],
+        base: Vec4,
+        wv: Option<[f32; 3]>,
+        emitted: Vec3,
+        b: &BumpMap,
+        at: &BumpAt,
+    ) -> [f32; 4] {
+        let bump = |n, wv| s.bumped(&self.maps, b, at, n, wv);
+        self.finish(s, idx, setup, xy, base, wv, emitted, bump)
     }
 
     /// The texel of `t` at a sample with weights and derivatives `g` (its coordinate set,
@@ -111,8 +152,8 @@ impl ShadeContext<'_> {
 
     /// The last stage of every lit program, once a sample's base colour (material × maps) is
     /// known: vertex colour, lighting (plus `emitted`), alpha mode. `wv` are the sample's
-    /// weights if the caller has them; `bumped` where its normal is bumped (the material's bump
-    /// map at the sample's footprint).
+    /// weights if the caller has them; `bump` the bump stage (the interpolated object-space
+    /// normal and the weights in, the bumped normal out: the identity where there is no bump).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(in crate::shade) fn finish(
@@ -124,7 +165,7 @@ impl ShadeContext<'_> {
         mut base: Vec4,
         wv: Option<[f32; 3]>,
         emitted: Vec3,
-        bumped: Option<BumpAt>,
+        bump: impl FnOnce(Vec3, [f32; 3]) -> Vec3,
     ) -> [f32; 4] {
         let mesh = s.mesh;
         let m = &s.material;
@@ -138,10 +179,6 @@ impl ShadeContext<'_> {
             let wv = weights();
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
-            let bump = |n: Vec3, wv: [f32; 3]| match (&m.maps.bump, &bumped) {
-                (Some(b), Some(at)) => s.bumped(&self.maps, b, at, n, wv),
-                _ => n,
-            };
             let (p, n) = s.point_and_normal(idx, wp, wv, setup.front, bump);
             self.light(s, p, n, base.truncate()) + emitted
         };
