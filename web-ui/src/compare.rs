@@ -1,8 +1,9 @@
 //! Compare: the editor's scene rendered twice, differing in one setting — the interpolation
 //! (perspective or affine), every scene material's texture filter (nearest, bilinear, trilinear,
-//! anisotropic), or one layer against the composite — shown with a swipe, side by side, or as
-//! their difference, with each render's timings. New axes (bump vs displacement, hard vs PCF
-//! shadows) are one more [`Axis`] variant and its [`Axis::apply`].
+//! anisotropic), a height map as a bump map or as a displacement map (or neither), or one layer
+//! against the composite — shown with a swipe, side by side, or as their difference, with each
+//! render's timings. New axes (hard vs PCF shadows) are one more [`Axis`] variant and its
+//! [`Axis::apply`].
 
 use eframe::egui::{self, Color32, ColorImage, Pos2, Rect, Sense};
 
@@ -17,19 +18,26 @@ pub enum Axis {
     Interpolation,
     /// Every scene material's `texture.filter` (glTF materials keep their own).
     Filter,
+    /// Each scene material's height map as a `bump` map, as a `displacement` map, or neither
+    /// (`flat`).
+    Relief,
     /// One layer alone (`composite` set to that layer) against the scene's composite.
     Layer,
 }
 
+/// How finely a bump map made a displacement map is tessellated, in pixels.
+pub const RELIEF_MAX_EDGE_PX: f32 = 1.0;
+
 impl Axis {
     /// Every axis.
-    pub const ALL: [Axis; 3] = [Axis::Interpolation, Axis::Filter, Axis::Layer];
+    pub const ALL: [Axis; 4] = [Axis::Interpolation, Axis::Filter, Axis::Relief, Axis::Layer];
 
     /// Its name in the UI.
     pub fn label(self) -> &'static str {
         match self {
             Axis::Interpolation => "Interpolation",
             Axis::Filter => "Texture filter",
+            Axis::Relief => "Bump vs displacement",
             Axis::Layer => "Layer vs composite",
         }
     }
@@ -40,6 +48,7 @@ impl Axis {
         match self {
             Axis::Interpolation => owned(&["perspective", "affine"]),
             Axis::Filter => owned(&["nearest", "bilinear", "trilinear", "anisotropic"]),
+            Axis::Relief => owned(&["bump", "displacement", "flat"]),
             Axis::Layer => {
                 let mut layers: Vec<String> = Vec::new();
                 for o in scene.get("objects").and_then(|o| o.as_array()).into_iter().flatten() {
@@ -59,6 +68,7 @@ impl Axis {
         let c = self.choices(scene);
         match self {
             Axis::Filter => ("trilinear".into(), "anisotropic".into()),
+            Axis::Relief => ("bump".into(), "displacement".into()),
             _ => (c[0].clone(), c[c.len() - 1].clone()),
         }
     }
@@ -84,6 +94,46 @@ impl Axis {
                 }
                 if n == 0 {
                     return Err("no scene material has a texture to filter".to_owned());
+                }
+            }
+            Axis::Relief => {
+                let mut n = 0;
+                for (_, m) in obj.get_mut("materials").and_then(|m| m.as_object_mut()).into_iter().flatten() {
+                    let Some(m) = m.as_object_mut() else { continue };
+                    // The height map and its scale, from either form (a height bump map, or a
+                    // displacement map).
+                    let height = m
+                        .get("bump")
+                        .filter(|b| b.get("height").is_some())
+                        .map(|b| (b["height"].clone(), b.get("scale").cloned()));
+                    let height = height.or_else(|| {
+                        m.get("displacement").map(|d| (d["map"].clone(), d.get("scale").cloned()))
+                    });
+                    let Some((map, scale)) = height else { continue };
+                    let scale = scale.unwrap_or_else(|| 1.0.into());
+                    n += 1;
+                    match value {
+                        "bump" => {
+                            m.remove("displacement");
+                            if m.get("bump").is_none_or(|b| b.get("height").is_none()) {
+                                m.insert("bump".into(), serde_json::json!({ "height": map, "scale": scale }));
+                            }
+                        }
+                        "displacement" => {
+                            m.remove("bump");
+                            if m.get("displacement").is_none() {
+                                let d = serde_json::json!({ "map": map, "scale": scale, "max_edge_px": RELIEF_MAX_EDGE_PX });
+                                m.insert("displacement".into(), d);
+                            }
+                        }
+                        _ => {
+                            m.remove("bump");
+                            m.remove("displacement");
+                        }
+                    }
+                }
+                if n == 0 {
+                    return Err("no scene material has a height bump map or a displacement map".to_owned());
                 }
             }
             Axis::Layer => {
@@ -503,6 +553,35 @@ mod tests {
         let untextured = serde_json::json!({ "materials": { "m": { "color": [1, 1, 1] } } });
         assert!(Axis::Filter.apply(&untextured, "nearest").is_err());
         assert_eq!(Axis::Filter.defaults(&s), ("trilinear".into(), "anisotropic".into()));
+        assert!(Axis::Relief.apply(&s, "bump").is_err(), "nothing to bump or displace");
+    }
+
+    #[test]
+    fn relief_turns_a_height_map_into_a_bump_or_a_displacement() {
+        let s = serde_json::json!({ "materials": {
+            "peel": { "bump": { "height": "dimples", "scale": 0.01 } },
+            "rind": { "displacement": { "map": "dimples", "scale": 0.02, "max_edge_px": 2 } },
+            "tiles": { "bump": { "normal": "n.png" } },
+            "plain": { "color": [1, 1, 1] }
+        } });
+        let d = Axis::Relief.apply(&s, "displacement").unwrap();
+        assert_eq!(
+            d["materials"]["peel"],
+            serde_json::json!({ "displacement": { "map": "dimples", "scale": 0.01, "max_edge_px": RELIEF_MAX_EDGE_PX } })
+        );
+        assert_eq!(d["materials"]["rind"], s["materials"]["rind"], "already displaced, as it was");
+        assert_eq!(d["materials"]["tiles"], s["materials"]["tiles"], "a normal map has no height");
+        let b = Axis::Relief.apply(&s, "bump").unwrap();
+        assert_eq!(b["materials"]["peel"], s["materials"]["peel"]);
+        assert_eq!(
+            b["materials"]["rind"],
+            serde_json::json!({ "bump": { "height": "dimples", "scale": 0.02 } })
+        );
+        let f = Axis::Relief.apply(&s, "flat").unwrap();
+        assert_eq!(f["materials"]["peel"], serde_json::json!({}));
+        assert_eq!(f["materials"]["rind"], serde_json::json!({}));
+        assert_eq!(f["materials"]["plain"], s["materials"]["plain"]);
+        assert_eq!(Axis::Relief.defaults(&s), ("bump".into(), "displacement".into()));
     }
 
     #[test]
