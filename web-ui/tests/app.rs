@@ -184,6 +184,10 @@ fn cancel_drops_the_request_and_frees_the_services_only_worker() {
     // cancel did not reach the service, its only worker would stay busy far past the 5 s below.
     let mut heavy: serde_json::Value = serde_json::from_str(tessel_server::cli::DEFAULT_SCENE).unwrap();
     heavy["image"] = serde_json::json!({ "width": 4096, "height": 4096, "samples": 16 });
+    // Without its displacement, which at this size would pass the triangle limit (a quick 422).
+    for m in heavy["materials"].as_object_mut().unwrap().values_mut() {
+        m.as_object_mut().unwrap().remove("displacement");
+    }
     let heavy = serde_json::to_string_pretty(&heavy).unwrap();
     edit_scene(&mut h, &heavy);
     wait_for(&mut h, "validation", |h| matches!(h.state().scene.validation, Validation::Valid(_)));
