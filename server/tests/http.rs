@@ -259,3 +259,41 @@ async fn an_uploaded_bump_map_changes_the_lit_image() {
     assert!((i32::from(plain) - 180).abs() <= 1, "flat {plain}");
     assert!((i32::from(bumped) - 78).abs() <= 1, "bumped {bumped}");
 }
+
+#[tokio::test]
+async fn an_uploaded_displacement_map_is_tessellated_and_its_limit_is_a_422_at_the_object() {
+    let grey = common::png(4, 4, [128, 128, 128]);
+    let scene = |displacement: &str| {
+        format!(
+            r#"{{ "image": {{ "width": 48, "height": 48 }},
+              "camera": {{ "eye": [0, 0, 3], "target": [0, 0, 0] }},
+              "materials": {{ "m": {{ "displacement": {displacement} }} }},
+              "objects": [ {{ "mesh": {{ "sphere": {{ "radius": 1, "segments": 64, "rings": 32 }} }}, "material": "m" }} ] }}"#
+        )
+    };
+    let (ct, body) = multipart(&[
+        ("scene", scene(r#"{ "map": "h.png", "scale": 0.2, "max_edge_px": 2 }"#).as_bytes()),
+        ("h.png", grey.as_slice()),
+    ]);
+    let req = Request::post("/v1/render")
+        .header(header::CONTENT_TYPE, ct)
+        .header(header::ACCEPT, "application/json")
+        .body(Body::from(body))
+        .unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    let made = doc["timings"]["stats"]["tessellated_triangles"].as_u64().unwrap();
+    assert!(made > 3968, "{made} triangles from the sphere's 3968");
+    // Level 8: 3968 · 4⁸ = 260 M triangles, refused before anything is made, at the object.
+    let (ct, body) = multipart(&[
+        ("scene", scene(r#"{ "map": "h.png", "scale": 0.2, "level": 8 }"#).as_bytes()),
+        ("h.png", grey.as_slice()),
+    ]);
+    let req = Request::post("/v1/render").header(header::CONTENT_TYPE, ct).body(Body::from(body)).unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{}", String::from_utf8_lossy(&b));
+    let p = problem(&b);
+    assert_eq!(p["pointer"], "/objects/0", "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("260046848"), "{p}");
+}

@@ -26,9 +26,9 @@
 //!
 //! **Model no more than the view needs.** A mesh the view cannot see at all (its triangles,
 //! grown by how far the displacement can move them, outside the frustum) is not tessellated
-//! ([`tessellate`] gives `None`); an edge outside the frustum is not halved. Each pass's
-//! triangle count is known before it allocates, and a pass that would pass `room` is refused
-//! with [`Error::Limit`].
+//! ([`tessellate`] gives `None`); an edge outside the frustum is not halved. A fixed level's
+//! triangle count is known at once, an adaptive pass's before it allocates: one that would pass
+//! `room` is refused with [`Error::Limit`].
 
 use std::collections::HashMap;
 
@@ -218,6 +218,19 @@ pub fn tessellate(
     room: u64,
     cancel: &Cancel,
 ) -> Result<Option<Tessellation>> {
+    let refused = |actual: u64| Error::Limit {
+        pointer: String::new(),
+        what: "triangles after tessellation for displacement",
+        actual,
+        limit: room,
+    };
+    // A fixed level's count is known from the start: refused before anything is made.
+    if let Refine::Levels(n) = refine {
+        let made = (mesh.triangle_count() as u64).saturating_mul(4u64.saturating_pow(n));
+        if made > room {
+            return Err(refused(made));
+        }
+    }
     let mut w = Work::new(mesh, view, refine);
     if !w.seen(view) {
         return Ok(None);
@@ -245,12 +258,7 @@ pub fn tessellate(
             break;
         }
         if count > room {
-            return Err(Error::Limit {
-                pointer: String::new(),
-                what: "triangles after tessellation for displacement",
-                actual: count,
-                limit: room,
-            });
+            return Err(refused(count));
         }
         w.reserve(count as usize, halved);
         w.split(view, refine);

@@ -101,18 +101,20 @@ impl Scene {
     /// each multiplied by 4^level when its material asks for a fixed displacement `level`.
     /// glTF models are not counted (their size is known only once decoded).
     pub fn procedural_triangle_estimate(&self) -> u64 {
+        self.procedural_triangles_by_object().map(|(_, n)| n).fold(0u64, u64::saturating_add)
+    }
+
+    /// [`Self::procedural_triangle_estimate`]'s terms: each procedural object's index and count.
+    pub fn procedural_triangles_by_object(&self) -> impl Iterator<Item = (usize, u64)> + '_ {
         let level = |o: &super::object::Object| {
             let m = self.materials.get(o.material.as_deref()?)?;
             m.displacement.as_ref()?.level
         };
-        self.objects
-            .iter()
-            .filter_map(|o| {
-                let base = o.mesh.as_ref()?.triangle_count();
-                let factor = 4u64.checked_pow(level(o).unwrap_or(0)).unwrap_or(u64::MAX);
-                Some(base.saturating_mul(factor))
-            })
-            .fold(0u64, u64::saturating_add)
+        self.objects.iter().enumerate().filter_map(move |(i, o)| {
+            let base = o.mesh.as_ref()?.triangle_count();
+            let factor = 4u64.checked_pow(level(o).unwrap_or(0)).unwrap_or(u64::MAX);
+            Some((i, base.saturating_mul(factor)))
+        })
     }
 }
 

@@ -243,8 +243,8 @@ fn triangle_estimate_and_its_limit() {
     let limits = Limits { max_triangles: 100, ..Limits::default() };
     let errors = validate(&s, &limits);
     assert!(
-        matches!(&errors[..], [Error::Limit { pointer, actual: 1294, .. }] if pointer == "/objects"),
-        "{errors:?}"
+        matches!(&errors[..], [Error::Limit { pointer, actual: 1294, .. }] if pointer == "/objects/2"),
+        "named at the displaced sphere, which makes most of them: {errors:?}"
     );
 }
 

@@ -40,7 +40,10 @@ impl Check<'_> {
         }
         let triangles = scene.procedural_triangle_estimate();
         if triangles > self.limits.max_triangles {
-            self.limit("/objects", "triangles (procedural meshes)", triangles, self.limits.max_triangles);
+            // Named at the object that makes the most of them.
+            let biggest = scene.procedural_triangles_by_object().max_by_key(|&(_, n)| n).map(|(i, _)| i);
+            let pointer = biggest.map_or_else(|| "/objects".to_owned(), |i| format!("/objects/{i}"));
+            self.limit(&pointer, "triangles (procedural meshes)", triangles, self.limits.max_triangles);
         }
     }
 
