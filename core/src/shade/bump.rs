@@ -23,7 +23,7 @@
 //!   `T·(scale·x) + B·(scale·y) + n̂·z`, `(x, y, z) = 2·rgb − 1`, the tangent the mesh's (or
 //!   `P_u` where it has none) made orthogonal to `n̂`.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A};
 
 use super::interp::Gradient;
 use super::{Maps, Surface, TextureBinding, lerp3};
@@ -78,27 +78,39 @@ impl TriFrame {
     }
 }
 
-/// A triangle's height-map stage: its surface derivatives and their cross product.
+/// A triangle's height-map stage: its surface derivatives and their cross product, in SIMD
+/// registers (the per-sample arithmetic is a dozen vector instructions).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct HeightFrame {
-    pu: Vec3,
-    pv: Vec3,
-    cross: (Vec3, f32),
+    pu: Vec3A,
+    pv: Vec3A,
+    cross: Vec3A,
+    length: f32,
 }
 
 impl HeightFrame {
     /// Blinn's normal for the interpolated normal `n` (of any length) and the height's slopes
-    /// `bu`, `bv` (scaled), or `None` where it is not finite and non-zero.
+    /// `bu`, `bv` (scaled), or `None` where it is not finite and non-zero: [`blinn_with`]'s
+    /// arithmetic, the same operations in the same order.
     #[inline(always)]
     pub(crate) fn bump(&self, n: Vec3, bu: f32, bv: f32) -> Option<Vec3> {
-        blinn_with(n, self.pu, self.pv, self.cross, bu, bv)
+        let n = Vec3A::from(n);
+        let sign = if self.cross.dot(n) < 0.0 { -1.0 } else { 1.0 };
+        let out = self.length * n + sign * n.cross(bu * self.pv - bv * self.pu);
+        let l = out.length_squared();
+        (l > 0.0 && l.is_finite()).then_some(out.into())
     }
 }
 
 impl TriFrame {
     /// The height-map stage of this triangle, if its coordinates are not degenerate.
     pub(crate) fn height(&self) -> Option<HeightFrame> {
-        self.derivatives.map(|(pu, pv)| HeightFrame { pu, pv, cross: self.cross })
+        self.derivatives.map(|(pu, pv)| HeightFrame {
+            pu: pu.into(),
+            pv: pv.into(),
+            cross: self.cross.0.into(),
+            length: self.cross.1,
+        })
     }
 }
 

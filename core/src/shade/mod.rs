@@ -29,6 +29,7 @@ use crate::composite::over_row;
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, TileRect, Viewport, VisTile};
 use crate::texture::{Lookups, Sampler};
+use bump::{HeightFrame, TriFrame};
 use interp::{Mode, Plane2, TriSetup};
 use light::Light;
 use program::textured::Batch;
@@ -197,6 +198,8 @@ pub struct ShadeScratch {
     /// Per run of a tile of vertex colours alone, its triangle's three colours.
     cols: Vec<[Vec4; 3]>,
     planes: Vec<Option<Plane2>>,
+    /// Per run setup, its triangle's height-map stage (bumped surfaces with a height map).
+    heights: Vec<Option<HeightFrame>>,
     lookups: Lookups,
     texels: Vec<[f32; 4]>,
     /// A run of a recently seen triangle per `id % RECENT` (possibly stale, from an earlier
@@ -234,6 +237,8 @@ pub(crate) struct Span<'s, 'p> {
     setup: &'s TriSetup,
     /// Its colour map's texture coordinates as a plane (perspective-correct, textured).
     plane: Option<&'p Plane2>,
+    /// Its triangle's height-map stage (a bumped surface with a height map).
+    height: Option<&'p HeightFrame>,
     row: Row,
     span: Range<usize>,
 }
@@ -272,8 +277,20 @@ impl<'a> ShadeContext<'a> {
         // sample before it continues that run, any other finds its triangle's run, if it has
         // one, in `recent` (the mesh's neighbours have nearby ids, so it seldom misses). Each
         // triangle is then set up once per tile, not once per piece of it.
-        let ShadeScratch { slot, ids, uniform, setups, tris, clips, cols, planes, lookups, texels, recent } =
-            scratch;
+        let ShadeScratch {
+            slot,
+            ids,
+            uniform,
+            setups,
+            tris,
+            clips,
+            cols,
+            planes,
+            heights,
+            lookups,
+            texels,
+            recent,
+        } = scratch;
         slot.clear();
         slot.resize(vis.ids.len(), u32::MAX);
         ids.clear();
@@ -372,13 +389,31 @@ impl<'a> ShadeContext<'a> {
                 Plane2::new(setup, [uv(idx[0]), uv(idx[1]), uv(idx[2])])
             })
         }));
+        // The height-map stage of bumped triangles, once per triangle rather than per run.
+        heights.clear();
+        let height_of = |s: &Surface<'_>| {
+            s.material.maps.bump.filter(|b| s.program == Program::Bumped && b.kind == BumpKind::Height)
+        };
+        let any_height = self.surfaces.iter().any(|s| height_of(s).is_some());
+        heights.extend(setups.iter().filter(|_| any_height).map(|(sk, idx, _)| {
+            let s = &self.surfaces[*sk as usize];
+            let idx = idx.map(|i| i as usize);
+            height_of(s).and_then(|b| TriFrame::new(s, &b, idx)).and_then(|f| f.height())
+        }));
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         let out = TileOut { buf: out, stride, over };
         if colours_alone {
             self.vertex_colour_tile(vis.rect, [sx, sy], slot, uniform, (setups, cols), out);
             return;
         }
-        self.shade_runs(vis.rect, [sx, sy], (slot, uniform), (setups, planes), (lookups, texels), out);
+        self.shade_runs(
+            vis.rect,
+            [sx, sy],
+            (slot, uniform),
+            (setups, planes, heights),
+            (lookups, texels),
+            out,
+        );
     }
 
     /// Pass 3 of [`ShadeContext::shade_tile`], the general one: each row's runs, each shaded by
@@ -389,7 +424,7 @@ impl<'a> ShadeContext<'a> {
         r: TileRect,
         step: [f64; 2],
         (slot, uniform): (&[u32], &[bool]),
-        (setups, planes): (&[RunSetup], &[Option<Plane2>]),
+        (setups, planes, heights): (&[RunSetup], &[Option<Plane2>], &[Option<HeightFrame>]),
         (lookups, texels): (&mut Lookups, &mut Vec<[f32; 4]>),
         out: TileOut<'_>,
     ) {
@@ -422,7 +457,8 @@ impl<'a> ShadeContext<'a> {
                 };
                 let surface = &self.surfaces[*sk as usize];
                 let plane = planes.get(run as usize).and_then(Option::as_ref);
-                let s = Span { surface, idx: idx.map(|i| i as usize), setup, plane, row, span };
+                let height = heights.get(run as usize).and_then(Option::as_ref);
+                let s = Span { surface, idx: idx.map(|i| i as usize), setup, plane, height, row, span };
                 // Whether the span is final: opaque, so that `over` would leave it as it is.
                 let done = match surface.program {
                     Program::VertexColour => {

@@ -17,23 +17,26 @@ impl ShadeContext<'_> {
     pub(in crate::shade) fn bumped_span(&self, s: &Span<'_, '_>, texels: &[[f32; 4]], dst: &mut [[f32; 4]]) {
         let m = &s.surface.material;
         let Some(b) = m.maps.bump else { return };
-        let frame = TriFrame::new(s.surface, &b, s.idx);
         let base = m.color.extend(m.alpha);
-        // A height map's stage, inline: its triangle's derivatives found once for the run.
-        let height = frame.and_then(|f| f.height()).filter(|_| b.kind == BumpKind::Height);
-        for ((o, i), texel) in dst.iter_mut().zip(s.span.clone()).zip(texels.iter()) {
+        let samples = dst.iter_mut().zip(s.span.clone()).zip(texels.iter());
+        // A height map's stage, inline: its triangle's derivatives found once for the triangle
+        // (in the tile's setup).
+        let height = s.height.copied().filter(|_| b.kind == BumpKind::Height);
+        if let Some(h) = height {
+            let scale = b.scale;
+            for ((o, i), texel) in samples {
+                let x = s.row.x(i as u32);
+                let bump = |n: Vec3, _| h.bump(n, scale * texel[0], scale * texel[1]).unwrap_or(n);
+                *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump);
+            }
+            return;
+        }
+        let frame = TriFrame::new(s.surface, &b, s.idx);
+        for ((o, i), texel) in samples {
             let x = s.row.x(i as u32);
-            *o = match (height, frame) {
-                (Some(h), _) => {
-                    let bump = |n: Vec3, _| h.bump(n, b.scale * texel[0], b.scale * texel[1]).unwrap_or(n);
-                    self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump)
-                }
-                (None, frame) => {
-                    let at = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
-                    let bump = |n, wv| at.map_or(n, |at| s.surface.bumped(&self.maps, &b, &at, n, wv));
-                    self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump)
-                }
-            };
+            let at = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
+            let bump = |n, wv| at.map_or(n, |at| s.surface.bumped(&self.maps, &b, &at, n, wv));
+            *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump);
         }
     }
 }
