@@ -28,7 +28,7 @@ use glam::{Affine2, Mat3, Mat4, Vec3, Vec4};
 use crate::composite::over_row;
 use crate::geometry::Mesh;
 use crate::raster::{EMPTY, TileRect, Viewport, VisTile};
-use crate::texture::{Lookups, Sampler};
+use crate::texture::{ChainCache, Lookups, Sampler};
 use bump::{HeightFrame, TriFrame};
 use interp::{Mode, Plane2, TriSetup};
 use light::Light;
@@ -430,6 +430,8 @@ impl<'a> ShadeContext<'a> {
     ) {
         let (w, stride, over) = (r.w as usize, out.stride, out.over);
         let out = out.buf;
+        // The mip chain of the map last read in a batch, kept for the tile's next batches.
+        let mut chains = ChainCache::new();
         for j in 0..r.h {
             let row = Row { x0: r.x0, y: 1.0 - (r.y0 + j) as f64 * step[1] - 0.5 * step[1], step };
             let orow = j as usize * stride;
@@ -472,7 +474,7 @@ impl<'a> ShadeContext<'a> {
                     // A map read in one batch per run; where the batch does not apply, the
                     // general program (a bumped surface has no colour map for its plane).
                     batched @ (Program::UnlitTextured | Program::Textured | Program::Bumped) => {
-                        match self.batch(&s, surface.batched_map(), lookups, texels) {
+                        match self.batch(&s, surface.batched_map(), lookups, texels, &mut chains) {
                             Batch::Texels(map) => match batched {
                                 Program::UnlitTextured => self.unlit_textured_span(&s, map, texels, dst),
                                 Program::Bumped => {

@@ -33,7 +33,7 @@ pub mod wrap;
 
 use std::sync::OnceLock;
 
-pub use sample::{Filter, Lookup, Lookups, Sampler};
+pub use sample::{ChainCache, Filter, Lookup, Lookups, Sampler};
 pub use wrap::{Wrap, wrap};
 
 /// How a map is used, which decides how 8- and 16-bit PNG/JPEG values are decoded.

@@ -10,7 +10,7 @@ use glam::Vec4;
 
 use super::super::interp::{Plane2, PlaneRow};
 use super::super::{ShadeContext, Span, TextureBinding};
-use crate::texture::{Lookups, Texture};
+use crate::texture::{ChainCache, Lookups, Texture};
 
 /// What [`ShadeContext::batch`] did.
 pub(in crate::shade) enum Batch<'m, 'p> {
@@ -30,6 +30,7 @@ impl<'a> ShadeContext<'a> {
         t: Option<TextureBinding>,
         lookups: &mut Lookups,
         texels: &mut Vec<[f32; 4]>,
+        chains: &mut ChainCache<'a>,
     ) -> Batch<'a, 'p> {
         let (Some(t), Some(plane)) = (t, s.plane) else {
             return Batch::General(s.plane);
@@ -42,7 +43,7 @@ impl<'a> ShadeContext<'a> {
             // The plane's horizon runs through this run: the general path handles it.
             return Batch::General(None);
         }
-        map.sample_many(&t.sampler, lookups, texels);
+        map.sample_many_cached(&t.sampler, lookups, texels, chains);
         Batch::Texels(map)
     }
 

@@ -113,11 +113,50 @@ impl FromIterator<Lookup> for Lookups {
     }
 }
 
+/// The masked chain of the texture a batch of lookups last read, kept for the next batch of the
+/// same texture (a run of a few samples pays for setting up a chain as much as for reading it):
+/// the levels it resolved stay resolved.
+#[derive(Default)]
+pub struct ChainCache<'a> {
+    masked: Option<(&'a Texture, MaskedChain<'a>)>,
+}
+
+impl<'a> ChainCache<'a> {
+    /// An empty cache.
+    pub fn new() -> Self {
+        ChainCache { masked: None }
+    }
+
+    /// Whether it holds `t`'s masked chain (so `t` had no 15-bit copy when it was made).
+    fn holds(&self, t: &Texture) -> bool {
+        matches!(&self.masked, Some((c, _)) if std::ptr::eq(*c, t))
+    }
+
+    /// The masked chain of `t`: the cached one if it is `t`'s, else a new one (cached).
+    fn masked(&mut self, t: &'a Texture) -> Option<&mut MaskedChain<'a>> {
+        if !self.holds(t) {
+            self.masked = MaskedChain::new(t).map(|c| (t, c));
+        }
+        self.masked.as_mut().map(|(_, c)| c)
+    }
+}
+
 impl Texture {
     /// [`Texture::sample`] for many lookups at once, into `out` (cleared first). The filter is
     /// chosen once and each filter's loop is tight, so the texel fetches of neighbouring
     /// lookups, which are independent, are in flight together.
     pub fn sample_many(&self, s: &Sampler, lookups: &Lookups, out: &mut Vec<[f32; 4]>) {
+        self.sample_many_cached(s, lookups, out, &mut ChainCache::new());
+    }
+
+    /// [`Texture::sample_many`], reusing the chain `cache` holds when it is this texture's.
+    pub fn sample_many_cached<'a>(
+        &'a self,
+        s: &Sampler,
+        lookups: &Lookups,
+        out: &mut Vec<[f32; 4]>,
+        cache: &mut ChainCache<'a>,
+    ) {
         let Some(base) = self.levels.first() else {
             out.clear();
             out.resize(lookups.len(), [0.0; 4]);
@@ -135,7 +174,7 @@ impl Texture {
                 out.clear();
                 out.extend(u.iter().zip(v).map(|(&u, &v)| bilinear(base, u, v, wraps)));
             }
-            Filter::Trilinear => self.trilinear_many(lookups, wraps, out),
+            Filter::Trilinear => self.trilinear_many(lookups, wraps, out, cache),
             Filter::Anisotropic => self.anisotropic_many(lookups, s.anisotropy, wraps, out),
         }
     }
@@ -144,9 +183,18 @@ impl Texture {
     /// axes through the 15-bit copy ([`FixedChain`]) when the map has one, else through a
     /// [`MaskedChain`] when every level is a power of two ([`Texture::trilinear`]'s arithmetic,
     /// so its values), else [`Texture::trilinear`] lookup by lookup.
-    fn trilinear_many(&self, lookups: &Lookups, wraps: Wraps, out: &mut Vec<[f32; 4]>) {
+    fn trilinear_many<'a>(
+        &'a self,
+        lookups: &Lookups,
+        wraps: Wraps,
+        out: &mut Vec<[f32; 4]>,
+        cache: &mut ChainCache<'a>,
+    ) {
         let repeat = wraps.u == Wrap::Repeat && wraps.v == Wrap::Repeat;
-        if repeat && let Some(mut chain) = FixedChain::new(self) {
+        if repeat
+            && !cache.holds(self)
+            && let Some(mut chain) = FixedChain::new(self)
+        {
             #[cfg(target_arch = "x86_64")]
             if avx2::available() {
                 // SAFETY: the CPU has AVX2 (checked at run time).
@@ -157,18 +205,17 @@ impl Texture {
             }
             return refill(out, lookups.iter().map(|l| self.trilinear_fixed(&mut chain, l)));
         }
-        let Some(mut chain) = MaskedChain::new(self).filter(|_| repeat) else {
+        // (Only with repeat: a cached chain says the fixed path was tried and had no copy.)
+        let Some(chain) = (if repeat { cache.masked(self) } else { None }) else {
             return refill(out, lookups.iter().map(|l| self.trilinear(l.uv, self.lambda(l.dx, l.dy), wraps)));
         };
         #[cfg(target_arch = "x86_64")]
         if avx2::available() {
             // SAFETY: the CPU has AVX2 (checked at run time).
-            kernel_fills(out, lookups.len(), |o| unsafe {
-                avx2::trilinear_many(self, &mut chain, lookups, o)
-            });
+            kernel_fills(out, lookups.len(), |o| unsafe { avx2::trilinear_many(self, chain, lookups, o) });
             return;
         }
-        refill(out, lookups.iter().map(|l| self.trilinear_masked(&mut chain, l)));
+        refill(out, lookups.iter().map(|l| self.trilinear_masked(chain, l)));
     }
 
     /// [`Texture::anisotropic`] for each lookup, into `out`: through a [`MaskedChain`] (levels

@@ -68,7 +68,7 @@ mod avx2;
 mod tests;
 
 pub use area::area;
-pub use batch::{Lookup, Lookups};
+pub use batch::{ChainCache, Lookup, Lookups};
 use gl::FixedChain;
 pub use gl::{bilinear, nearest};
 pub(super) use gl::{floor_small, int_small};

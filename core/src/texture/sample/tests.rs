@@ -636,3 +636,51 @@ fn anisotropic_beats_trilinear_on_a_16_to_1_footprint() {
         assert!(p.iter().zip([0.3, 0.6, 0.9, 1.0]).all(|(a, b)| (a - b).abs() < 1e-6), "{p:?}");
     }
 }
+
+#[test]
+fn a_chain_cache_shared_by_batches_of_several_maps_changes_no_texel() {
+    // Two float maps that cannot have a 15-bit copy (values outside [0, 1]) and one that can,
+    // read in alternating batches through one cache, with repeat and with clamp: each batch as
+    // an uncached one, bit for bit (a clamped batch must not make the cache skip the 15-bit
+    // copy of the map that has one).
+    let mut rnd = crate::test_rng::lcg_signed(13);
+    let float = |n: u32, k: f32| {
+        let texels = (0..n * n).map(|i| [i as f32 * k, -(i as f32), 2.0, 1.0]).collect();
+        let mut t = Texture::from_texels(n, n, texels).unwrap();
+        t.mips_on_demand();
+        t
+    };
+    let maps = [float(64, 0.5), float(32, -3.0), checker(64, 4)];
+    let batch = |len: usize, rnd: &mut dyn FnMut() -> f32| -> Lookups {
+        (0..len)
+            .map(|_| {
+                let scale = 10f32.powf(rnd() * 2.0 - 1.0) / 64.0;
+                Lookup {
+                    uv: Vec2::new(rnd() * 9.0, rnd() * 9.0),
+                    dx: Vec2::new(scale, 0.0),
+                    dy: Vec2::new(0.0, scale),
+                }
+            })
+            .collect()
+    };
+    let mut cache = ChainCache::new();
+    for round in 0..60 {
+        let t = &maps[round % 3];
+        let wrap = if round % 4 == 3 { Wrap::Clamp } else { Wrap::Repeat };
+        let sampler = s(Filter::Trilinear, wrap);
+        let lookups = batch(1 + round % 11, &mut rnd);
+        let (mut cached, mut plain) = (Vec::new(), Vec::new());
+        t.sample_many_cached(&sampler, &lookups, &mut cached, &mut cache);
+        t.sample_many(&sampler, &lookups, &mut plain);
+        let bits = |v: &[[f32; 4]]| v.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&cached), bits(&plain), "round {round}");
+    }
+    // The map with a 15-bit copy, clamped and then repeated through the same cache.
+    let t = &maps[2];
+    let lookups = batch(9, &mut rnd);
+    let (mut cached, mut plain) = (Vec::new(), Vec::new());
+    t.sample_many_cached(&s(Filter::Trilinear, Wrap::Clamp), &lookups, &mut cached, &mut cache);
+    t.sample_many_cached(&s(Filter::Trilinear, Wrap::Repeat), &lookups, &mut cached, &mut cache);
+    t.sample_many(&s(Filter::Trilinear, Wrap::Repeat), &lookups, &mut plain);
+    assert_eq!(cached, plain, "the 15-bit path after a clamped batch");
+}
