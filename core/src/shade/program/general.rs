@@ -24,8 +24,17 @@ impl ShadeContext<'_> {
         plane: Option<&Plane2>,
         dst: &mut [[f32; 4]],
     ) {
-        // A bump map's view of the triangle, once per run.
         let m = &s.surface.material;
+        // A surface with no map at all: nothing but `finish` per sample.
+        if m.maps.color.is_none() && m.maps.emission.is_none() && m.maps.bump.is_none() {
+            let base = m.color.extend(m.alpha);
+            for (o, i) in dst.iter_mut().zip(s.span.clone()) {
+                let x = s.row.x(i as u32);
+                *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, |n, _| n);
+            }
+            return;
+        }
+        // A bump map's view of the triangle, once per run.
         let frame = m.maps.bump.filter(|_| !m.unlit).and_then(|b| TriFrame::new(s.surface, &b, s.idx));
         for (o, i) in dst.iter_mut().zip(s.span.clone()) {
             let x = s.row.x(i as u32);
