@@ -271,18 +271,8 @@ async fn an_uploaded_displacement_map_is_tessellated_and_its_limit_is_a_422_at_t
               "objects": [ {{ "mesh": {{ "sphere": {{ "radius": 1, "segments": 64, "rings": 32 }} }}, "material": "m" }} ] }}"#
         )
     };
-    let (ct, body) = multipart(&[
-        ("scene", scene(r#"{ "map": "h.png", "scale": 0.2, "max_edge_px": 2 }"#).as_bytes()),
-        ("h.png", grey.as_slice()),
-    ]);
-    let req = Request::post("/v1/render")
-        .header(header::CONTENT_TYPE, ct)
-        .header(header::ACCEPT, "application/json")
-        .body(Body::from(body))
-        .unwrap();
-    let (s, _, b) = send(state(), req).await;
-    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
-    let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    let fine = scene(r#"{ "map": "h.png", "scale": 0.2, "max_edge_px": 2 }"#);
+    let (doc, _) = render_parts(&[("scene", fine.as_bytes()), ("h.png", grey.as_slice())]).await;
     let made = doc["timings"]["stats"]["tessellated_triangles"].as_u64().unwrap();
     assert!(made > 3968, "{made} triangles from the sphere's 3968");
     // Level 8: 3968 · 4⁸ = 260 M triangles, refused before anything is made, at the object.
