@@ -82,34 +82,55 @@ impl TriFrame {
 /// registers (the per-sample arithmetic is a dozen vector instructions).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct HeightFrame {
+    /// `P_u` and `P_v`, negated where the triangle's normals all face away from `P_u × P_v`.
     pu: Vec3A,
     pv: Vec3A,
     cross: Vec3A,
     length: f32,
+    /// Whether the normals face both ways, so the side is found at each sample.
+    mixed: bool,
 }
 
 impl HeightFrame {
     /// Blinn's normal for the interpolated normal `n` (of any length) and the height's slopes
     /// `bu`, `bv` (scaled), or `None` where it is not finite and non-zero: [`blinn_with`]'s
-    /// arithmetic, the same operations in the same order.
+    /// arithmetic, the same operations in the same order (negating is exact, so negating `P_u`
+    /// and `P_v` once gives the bits of negating the cross product at every sample).
     #[inline(always)]
     pub(crate) fn bump(&self, n: Vec3, bu: f32, bv: f32) -> Option<Vec3> {
         let n = Vec3A::from(n);
-        let sign = if self.cross.dot(n) < 0.0 { -1.0 } else { 1.0 };
-        let out = self.length * n + sign * n.cross(bu * self.pv - bv * self.pu);
+        let d = bu * self.pv - bv * self.pu;
+        let d = if self.mixed && self.cross.dot(n) < 0.0 { -d } else { d };
+        let out = self.length * n + n.cross(d);
         let l = out.length_squared();
         (l > 0.0 && l.is_finite()).then_some(out.into())
     }
 }
 
 impl TriFrame {
-    /// The height-map stage of this triangle, if its coordinates are not degenerate.
-    pub(crate) fn height(&self) -> Option<HeightFrame> {
-        self.derivatives.map(|(pu, pv)| HeightFrame {
-            pu: pu.into(),
-            pv: pv.into(),
-            cross: self.cross.0.into(),
+    /// The height-map stage of this triangle with vertex normals `normals`, if its coordinates
+    /// are not degenerate.
+    pub(crate) fn height(&self, normals: [Vec3; 3]) -> Option<HeightFrame> {
+        let (pu, pv) = self.derivatives?;
+        let cross = self.cross.0;
+        // The side of `P_u × P_v` an interpolated normal is on is the side of all three when
+        // each is clearly on it (a positive combination of them: the weights inside the
+        // triangle), by a margin rounding cannot cross; else it is found per sample.
+        let cos = normals.map(|n| cross.dot(n) / (self.cross.1 * n.length()));
+        let side = if cos.iter().all(|&c| c > 1e-3) {
+            Some(1.0)
+        } else if cos.iter().all(|&c| c < -1e-3) {
+            Some(-1.0)
+        } else {
+            None
+        };
+        let sign = side.unwrap_or(1.0);
+        Some(HeightFrame {
+            pu: (sign * pu).into(),
+            pv: (sign * pv).into(),
+            cross: cross.into(),
             length: self.cross.1,
+            mixed: side.is_none(),
         })
     }
 }

@@ -142,6 +142,14 @@ impl PlaneRow {
         self.at += self.step * n as f64;
         project::project(out, &row, n, derivatives)
     }
+
+    /// [`PlaneRow::lookups`] into the columns of a batch: see [`project::project_into_batch`].
+    #[inline]
+    pub fn lookups_into_batch(&mut self, n: usize, derivatives: bool, cols: [&mut [f32]; 6]) -> bool {
+        let row = ProjectiveRow { at: self.at, step: self.step, dx: self.x, dy: self.y };
+        self.at += self.step * n as f64;
+        project::project_into_batch(cols, &row, n, derivatives)
+    }
 }
 
 /// Per-triangle setup for barycentrics.

@@ -30,7 +30,7 @@ use crate::geometry::Mesh;
 use crate::raster::{EMPTY, TileRect, Viewport, VisTile};
 use crate::texture::{ChainCache, Lookups, Sampler};
 use bump::{HeightFrame, TriFrame};
-use interp::{Mode, Plane2, TriSetup};
+use interp::{Mode, Plane2, PlaneRow, TriSetup};
 use light::Light;
 use program::textured::Batch;
 
@@ -202,6 +202,8 @@ pub struct ShadeScratch {
     heights: Vec<Option<HeightFrame>>,
     lookups: Lookups,
     texels: Vec<[f32; 4]>,
+    /// A row's batch of lookups.
+    row_batch: RowBatch,
     /// A run of a recently seen triangle per `id % RECENT` (possibly stale, from an earlier
     /// tile: checked against `ids` before use).
     recent: Vec<u32>,
@@ -289,6 +291,7 @@ impl<'a> ShadeContext<'a> {
             heights,
             lookups,
             texels,
+            row_batch,
             recent,
         } = scratch;
         slot.clear();
@@ -398,7 +401,8 @@ impl<'a> ShadeContext<'a> {
         heights.extend(setups.iter().filter(|_| any_height).map(|(sk, idx, _)| {
             let s = &self.surfaces[*sk as usize];
             let idx = idx.map(|i| i as usize);
-            height_of(s).and_then(|b| TriFrame::new(s, &b, idx)).and_then(|f| f.height())
+            let normals = idx.map(|i| s.mesh.normals.get(i).copied().unwrap_or(Vec3::ZERO));
+            height_of(s).and_then(|b| TriFrame::new(s, &b, idx)).and_then(|f| f.height(normals))
         }));
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         let out = TileOut { buf: out, stride, over };
@@ -411,13 +415,18 @@ impl<'a> ShadeContext<'a> {
             [sx, sy],
             (slot, uniform),
             (setups, planes, heights),
-            (lookups, texels),
+            (lookups, texels, row_batch),
             out,
         );
     }
 
     /// Pass 3 of [`ShadeContext::shade_tile`], the general one: each row's runs, each shaded by
     /// its surface's program.
+    ///
+    /// The batched programs' runs of a row that read the row's first batched map through the
+    /// same sampler are looked up in one batch for the row ([`RowBatch`]): a run is often a
+    /// handful of samples, and one batch of them all pays the filter's set-up and its vector
+    /// loop's scalar tail once, not per run. Any other batched run is looked up on its own.
     #[allow(clippy::type_complexity)]
     fn shade_runs(
         &self,
@@ -425,31 +434,31 @@ impl<'a> ShadeContext<'a> {
         step: [f64; 2],
         (slot, uniform): (&[u32], &[bool]),
         (setups, planes, heights): (&[RunSetup], &[Option<Plane2>], &[Option<HeightFrame>]),
-        (lookups, texels): (&mut Lookups, &mut Vec<[f32; 4]>),
+        (lookups, texels, batch): (&mut Lookups, &mut Vec<[f32; 4]>, &mut RowBatch),
         out: TileOut<'_>,
     ) {
         let (w, stride, over) = (r.w as usize, out.stride, out.over);
         let out = out.buf;
         // The mip chain of the map last read in a batch, kept for the tile's next batches.
         let mut chains = ChainCache::new();
+        let any_batched = !planes.is_empty();
         for j in 0..r.h {
             let row = Row { x0: r.x0, y: 1.0 - (r.y0 + j) as f64 * step[1] - 0.5 * step[1], step };
             let orow = j as usize * stride;
             let line = &slot[(j * r.w) as usize..(j * r.w) as usize + w];
+            let uniform = uniform[j as usize];
+            batch.clear();
+            // (A row of one run is a batch of its own already.)
+            if any_batched && !uniform {
+                self.batch_row(row, (runs(line, uniform), w), (setups, planes), batch, &mut chains);
+            }
+            // The next run of the row's batch.
+            let mut next_batched = 0usize;
             // The row's samples from the first span that is not final to the end of the last
             // one: what `over` composites once the row is done (the final spans between are
             // opaque, which it leaves as they are).
             let (mut lo, mut hi) = (w, 0);
-            let mut i0 = 0usize;
-            while i0 < w {
-                let run = line[i0];
-                let len = if uniform[j as usize] {
-                    w
-                } else {
-                    line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0)
-                };
-                let span = i0..i0 + len;
-                i0 += len;
+            for (run, span) in runs(line, uniform) {
                 let (start, end) = (span.start, span.end);
                 let dst = &mut out[orow + start..orow + end];
                 let Some((sk, idx, setup)) = setups.get(run as usize) else {
@@ -471,11 +480,26 @@ impl<'a> ShadeContext<'a> {
                         self.general_span(&s, plane, dst);
                         false
                     }
-                    // A map read in one batch per run; where the batch does not apply, the
-                    // general program (a bumped surface has no colour map for its plane).
+                    // A map read in one batch (the row's, or the run's own); where the batch
+                    // does not apply, the general program (a bumped surface has no colour map
+                    // for its plane).
                     batched @ (Program::UnlitTextured | Program::Textured | Program::Bumped) => {
-                        match self.batch(&s, surface.batched_map(), lookups, texels, &mut chains) {
-                            Batch::Texels(map) => match batched {
+                        // This run's texels in the row's batch, if it is in it.
+                        let in_batch = batch.runs.get(next_batched).filter(|&&(s, _)| s as usize == start);
+                        let row_batch = in_batch.zip(batch.map.and_then(|m| self.maps.get(m)));
+                        let looked_up = match row_batch {
+                            Some((&(_, at), map)) => {
+                                next_batched += 1;
+                                Ok((map, &batch.texels[at as usize..at as usize + s.span.len()]))
+                            }
+                            None => match self.batch(&s, surface.batched_map(), lookups, texels, &mut chains)
+                            {
+                                Batch::Texels(map) => Ok((map, &texels[..])),
+                                Batch::General(plane) => Err(plane),
+                            },
+                        };
+                        match looked_up {
+                            Ok((map, texels)) => match batched {
                                 Program::UnlitTextured => self.unlit_textured_span(&s, map, texels, dst),
                                 Program::Bumped => {
                                     self.bumped_span(&s, texels, dst);
@@ -486,7 +510,7 @@ impl<'a> ShadeContext<'a> {
                                     false
                                 }
                             },
-                            Batch::General(plane) => {
+                            Err(plane) => {
                                 self.general_span(&s, plane, dst);
                                 false
                             }
@@ -504,6 +528,93 @@ impl<'a> ShadeContext<'a> {
             }
         }
     }
+
+    /// The row batch (cleared) of a row `width` samples long whose runs are `runs`: every run
+    /// of a batched program with a plane of coordinates and more than one sample that reads the
+    /// map (through the sampler) of the first such run, projected one after another and looked
+    /// up at once. Out of line: the runs' loop stays as small as it was without it.
+    #[inline(never)]
+    fn batch_row(
+        &self,
+        row: Row,
+        (runs, width): (impl Iterator<Item = (u32, Range<usize>)>, usize),
+        (setups, planes): (&[RunSetup], &[Option<Plane2>]),
+        batch: &mut RowBatch,
+        chains: &mut ChainCache<'a>,
+    ) {
+        let mut binding: Option<(u32, Sampler)> = None;
+        let mut n = 0usize;
+        // Room for the whole row and a group of eight past it, made once per row.
+        let mut cols = batch.lookups.resize(width + 8);
+        for (run, span) in runs {
+            let (Some((sk, ..)), Some(Some(plane))) = (setups.get(run as usize), planes.get(run as usize))
+            else {
+                continue;
+            };
+            let surface = &self.surfaces[*sk as usize];
+            let batched =
+                matches!(surface.program, Program::UnlitTextured | Program::Textured | Program::Bumped);
+            let Some(t) = surface.batched_map().filter(|_| batched && span.len() > 1) else { continue };
+            if *binding.get_or_insert((t.map, t.sampler)) != (t.map, t.sampler) {
+                continue;
+            }
+            let mut pr = PlaneRow::new(plane, row.x(span.start as u32), row.y, row.step);
+            let at = cols.each_mut().map(|c| &mut c[n..]);
+            // A run the plane's horizon crosses is left out (the general program takes it).
+            if pr.lookups_into_batch(span.len(), t.sampler.needs_mips(), at) {
+                batch.runs.push((span.start as u32, n as u32));
+                n += span.len();
+            }
+        }
+        // The AVX2 kernels work in eights: a batch of whole eights has no scalar tail. The
+        // padding (the last run's extra lookups, or earlier ones: any values, which the filters
+        // take safely) gives texels no run reads.
+        batch.lookups.resize(if crate::cpu::avx2() { n.next_multiple_of(8) } else { n });
+        let Some((map, sampler)) = binding.filter(|_| n > 0) else { return };
+        let Some(texture) = self.maps.get(map) else {
+            batch.runs.clear();
+            return;
+        };
+        texture.sample_many_cached(&sampler, &batch.lookups, &mut batch.texels, chains);
+        batch.map = Some(map);
+    }
+}
+
+/// The runs of a tile's row of run slots `line` (one whole run if `uniform`): each run's slot
+/// and its samples.
+#[inline(always)]
+fn runs(line: &[u32], uniform: bool) -> impl Iterator<Item = (u32, Range<usize>)> + '_ {
+    let w = line.len();
+    let mut i0 = 0usize;
+    std::iter::from_fn(move || {
+        if i0 >= w {
+            return None;
+        }
+        let run = line[i0];
+        let len = if uniform { w - i0 } else { line[i0..].iter().position(|&s| s != run).unwrap_or(w - i0) };
+        let span = i0..i0 + len;
+        i0 += len;
+        Some((run, span))
+    })
+}
+
+impl RowBatch {
+    /// No run in the batch (each row's starts so: no run reads another row's texels).
+    fn clear(&mut self) {
+        self.runs.clear();
+        self.map = None;
+    }
+}
+
+/// A row's batch of lookups (see [`ShadeContext::shade_runs`]).
+#[derive(Debug, Default)]
+pub(crate) struct RowBatch {
+    lookups: Lookups,
+    texels: Vec<[f32; 4]>,
+    /// Per run in the batch (in row order), its first sample in the row and its first lookup.
+    runs: Vec<(u32, u32)>,
+    /// The map the batch read (an index into [`ShadeContext::maps`]).
+    map: Option<u32>,
 }
 
 /// A shaded colour (linear RGB, and alpha as material × texture × vertex colour) as

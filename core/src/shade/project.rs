@@ -40,17 +40,37 @@ pub struct ProjectiveRow {
 /// afterwards `out` holds exactly these. False if a sample lies on the row's horizon
 /// (`p.z` zero, or so small its reciprocal overflows), and the lookups are then unspecified.
 pub fn project(out: &mut Lookups, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
+    let cols = out.resize(n);
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::avx2() {
         // SAFETY: the CPU has AVX2 (checked at run time).
-        return unsafe { avx2::project(out, row, n, derivatives) };
+        return unsafe { avx2::project(cols, row, n, derivatives) };
     }
-    project_with(out, row, n, derivatives)
+    project_into(cols, row, 0..n, derivatives)
+}
+
+/// [`project`] into the columns `[u, v, ∂u/∂x, ∂v/∂x, ∂u/∂y, ∂v/∂y]` of a batch, so that many
+/// runs' lookups are one: the `n` of `row` at the columns' start, then possibly a few more (the
+/// AVX2 kernel projects whole groups of eight where the columns are that long, so its vector
+/// loop has no scalar tail), which the next run's lookups overwrite. False if one of the `n`
+/// samples lies on the row's horizon, or one of the few past them does.
+///
+/// # Panics
+/// If a column is shorter than `n`.
+pub fn project_into_batch(cols: [&mut [f32]; 6], row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::avx2() {
+        let whole = n.next_multiple_of(8);
+        let n = if cols.iter().all(|c| c.len() >= whole) { whole } else { n };
+        // SAFETY: the CPU has AVX2 (checked at run time).
+        return unsafe { avx2::project(cols, row, n, derivatives) };
+    }
+    project_into(cols, row, 0..n, derivatives)
 }
 
 /// [`project`] as plain arithmetic (the AVX2 build does the same operations on vectors, so it
 /// gives the same values).
-#[inline(always)]
+#[cfg(test)]
 fn project_with(out: &mut Lookups, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
     project_into(out.resize(n), row, 0..n, derivatives)
 }
@@ -116,7 +136,7 @@ mod tests {
             let (mut a, mut b) = (Lookups::default(), Lookups::default());
             let ok = project_with(&mut a, &row, n, case % 3 != 0);
             // SAFETY: the CPU has AVX2 (checked above).
-            assert_eq!(unsafe { avx2::project(&mut b, &row, n, case % 3 != 0) }, ok);
+            assert_eq!(unsafe { avx2::project(b.resize(n), &row, n, case % 3 != 0) }, ok);
             if ok {
                 let bits =
                     |l: &Lookups| l.columns().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>());

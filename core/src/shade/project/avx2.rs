@@ -7,7 +7,6 @@
 use std::arch::x86_64::*;
 
 use super::ProjectiveRow;
-use crate::texture::Lookups;
 
 /// [`super::project`] on eight samples at a time: the same operations in the same order
 /// (`a + s·k`, one division and the coordinates in `f64`, on two halves of four; the
@@ -16,9 +15,18 @@ use crate::texture::Lookups;
 ///
 /// # Safety
 /// The CPU must have AVX2.
+///
+/// # Panics
+/// If a column of `cols` is shorter than `n`.
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn project(out: &mut Lookups, row: &ProjectiveRow, n: usize, derivatives: bool) -> bool {
-    let [u, v, dudx, dvdx, dudy, dvdy] = out.resize(n);
+pub(super) unsafe fn project(
+    cols: [&mut [f32]; 6],
+    row: &ProjectiveRow,
+    n: usize,
+    derivatives: bool,
+) -> bool {
+    assert!(cols.iter().all(|c| c.len() >= n), "columns shorter than {n}");
+    let [u, v, dudx, dvdx, dudy, dvdy] = cols;
     let ProjectiveRow { at: a, step: s, dx: x, dy: y } = *row;
     let set = _mm256_set1_pd;
     let (ax, ay, az, sx, sy, sz) = (set(a.x), set(a.y), set(a.z), set(s.x), set(s.y), set(s.z));
@@ -32,7 +40,7 @@ pub(super) unsafe fn project(out: &mut Lookups, row: &ProjectiveRow, n: usize, d
     let mut ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
     let full = n / 8 * 8;
     let store = |c: &mut [f32], i: usize, q: __m256| {
-        // SAFETY: `i + 8 ≤ full ≤ n`, the length of every column.
+        // SAFETY: `i + 8 ≤ full ≤ n`, at most the length of every column (asserted).
         unsafe { _mm256_storeu_ps(c.as_mut_ptr().add(i), q) }
     };
     // Four samples' coordinates and reciprocal denominators, rounded to f32.
