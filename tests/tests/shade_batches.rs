@@ -83,6 +83,6 @@ fn neighbours_of_other_maps_and_programs_change_no_bit_of_a_sample() {
         let row = |i: usize| alone[i][j * W as usize..(j + 1) * W as usize].iter().any(|p| p[3] > 0.0);
         mixed_rows += usize::from((0..n).filter(|&i| row(i)).count() >= 4);
     }
-    assert!(covered > 6000, "the spheres cover {covered} pixels");
-    assert!(mixed_rows > 60, "{mixed_rows} rows cross four spheres or more");
+    assert!(covered > 18_000, "the spheres cover {covered} pixels");
+    assert!(mixed_rows > 100, "{mixed_rows} rows cross four spheres or more");
 }
