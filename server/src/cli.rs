@@ -39,7 +39,7 @@ enum Command {
         /// Output image (.png or .exr).
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
-        /// Also write every layer and its depth into this folder.
+        /// Also write every layer and its depth, and every shadow map, into this folder.
         #[arg(long)]
         outputs: Option<PathBuf>,
         /// Timed frames.
@@ -458,6 +458,11 @@ fn run_render(
             write_image(&dir.join(format!("layer_{}.png", l.name)), &l.color, prepared.encoding)?;
             let d = encode::depth_exr(&l.depth)?;
             let p = dir.join(format!("depth_{}.exr", l.name));
+            std::fs::write(&p, d).map_err(|e| Fail(1, format!("{}: {e}", p.display())))?;
+        }
+        for s in &frame.shadow_maps {
+            let d = encode::depth_exr(&s.depth)?;
+            let p = dir.join(format!("shadow_{}.exr", s.name.replace(':', "_")));
             std::fs::write(&p, d).map_err(|e| Fail(1, format!("{}: {e}", p.display())))?;
         }
     }

@@ -293,6 +293,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         targets: Default::default(),
         warnings: Vec::new(),
         tessellated_triangles: 0,
+        shadows: Vec::new(),
     }
 }
 

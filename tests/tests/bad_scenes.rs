@@ -235,7 +235,7 @@ fn the_scene_md_example_parses() {
             other => panic!("{other:?}"),
         })
         .collect();
-    for f in ["shadow maps", "environment maps", "reflections"] {
+    for f in ["environment maps", "reflections"] {
         assert!(features.iter().any(|g| g == f), "{f} in {features:?}");
     }
 }

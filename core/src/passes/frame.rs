@@ -15,6 +15,15 @@ pub struct LayerImage {
     pub depth: DepthImage,
 }
 
+/// One shadow map's output.
+#[derive(Debug, Clone)]
+pub struct ShadowImage {
+    /// Its pass's name without `shadow:` (`light0`, or `light0:+x` for a cube face).
+    pub name: String,
+    /// Window depth from the light, 1 where nothing was drawn, row 0 at the top.
+    pub depth: DepthImage,
+}
+
 /// How long one pass took.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassTiming {
@@ -60,6 +69,8 @@ pub struct Frame {
     pub image: RgbaImage,
     /// Every layer, in stacking order (bottom first).
     pub layers: Vec<LayerImage>,
+    /// Every shadow map, in the order rendered (kept when the layers are).
+    pub shadow_maps: Vec<ShadowImage>,
     /// Per-pass timings, in the order run.
     pub passes: Vec<PassTiming>,
     /// Counters.

@@ -29,6 +29,11 @@ pub enum TargetKind {
         /// Its place among the frame's maps.
         slot: u32,
     },
+    /// A light's shadow map: window depths, frame shadow map `slot`.
+    Shadow {
+        /// Its place among the frame's shadow maps.
+        slot: u32,
+    },
     /// The frame's image.
     Image,
 }
@@ -106,6 +111,7 @@ impl PassGraph {
             let fits = match (&p.kind, kind) {
                 (PassKind::View(v), TargetKind::Layer) => v.writes == Writes::ColorDepth,
                 (PassKind::View(v), TargetKind::Map { .. }) => v.writes == Writes::DepthMap,
+                (PassKind::View(v), TargetKind::Shadow { .. }) => v.writes == Writes::ShadowDepth,
                 (PassKind::Composite(_), TargetKind::Image) => true,
                 _ => false,
             };
@@ -210,6 +216,11 @@ impl PassGraph {
         self.targets.iter().filter(|t| matches!(t.kind, TargetKind::Map { .. })).count()
     }
 
+    /// How many shadow maps the targets hold ([`TargetKind::Shadow`] slots).
+    pub fn shadow_slots(&self) -> usize {
+        self.targets.iter().filter(|t| matches!(t.kind, TargetKind::Shadow { .. })).count()
+    }
+
     /// The pass that composites the frame's image.
     pub fn composite(&self) -> Option<(&Pass, &Compose)> {
         self.passes.iter().find_map(|p| match &p.kind {
@@ -227,19 +238,36 @@ impl PassGraph {
     /// The frame of the scene's camera: one view per layer, in stacking order, each writing a
     /// layer target, and the composite of them (`compose`) into the image.
     pub fn layers(views: Vec<(String, View)>, compose: Compose) -> Result<PassGraph> {
-        let mut targets = Vec::with_capacity(views.len() + 1);
-        let mut passes = Vec::with_capacity(views.len() + 1);
-        for (k, (name, view)) in views.into_iter().enumerate() {
-            targets.push(Target { name: name.clone(), kind: TargetKind::Layer });
+        PassGraph::frame(Vec::new(), views, compose)
+    }
+
+    /// [`PassGraph::layers`] after the shadow passes `shadows` (each writing shadow map slot
+    /// `k`, its index), which every layer reads.
+    pub fn frame(
+        shadows: Vec<(String, View)>,
+        views: Vec<(String, View)>,
+        compose: Compose,
+    ) -> Result<PassGraph> {
+        let mut targets = Vec::with_capacity(shadows.len() + views.len() + 1);
+        let mut passes = Vec::with_capacity(shadows.len() + views.len() + 1);
+        for (k, (name, view)) in shadows.into_iter().enumerate() {
+            targets.push(Target { name: name.clone(), kind: TargetKind::Shadow { slot: k as u32 } });
             passes.push(Pass { name, kind: PassKind::View(view), reads: vec![], writes: TargetId(k as u32) });
         }
-        let reads = (0..passes.len() as u32).map(TargetId).collect();
+        let shadow_reads: Vec<TargetId> = (0..targets.len() as u32).map(TargetId).collect();
+        let mut layer_reads = Vec::with_capacity(views.len());
+        for (name, view) in views {
+            let t = TargetId(targets.len() as u32);
+            targets.push(Target { name: name.clone(), kind: TargetKind::Layer });
+            passes.push(Pass { name, kind: PassKind::View(view), reads: shadow_reads.clone(), writes: t });
+            layer_reads.push(t);
+        }
         let output = TargetId(targets.len() as u32);
         targets.push(Target { name: "image".into(), kind: TargetKind::Image });
         passes.push(Pass {
             name: "composite".into(),
             kind: PassKind::Composite(compose),
-            reads,
+            reads: layer_reads,
             writes: output,
         });
         PassGraph::new(targets, passes, output)

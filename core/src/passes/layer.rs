@@ -15,6 +15,7 @@ use crate::error::Result;
 use crate::image::{DepthImage, RgbaImage};
 use crate::output::resolve::{self, Dest, box_filter};
 use crate::raster::{self, Draw, RasterStats, Viewport, vertex};
+use crate::shade::shadow::LightShadow;
 use crate::shade::{Maps, ShadeContext, Surface, TileOut};
 use crate::texture::{Level, Texture};
 
@@ -38,13 +39,16 @@ pub enum ViewImage {
     Layer(RgbaImage, DepthImage),
     /// Depth as a one-level map ([`Writes::DepthMap`]).
     Map(Box<Texture>),
+    /// Depth alone, a float a texel ([`Writes::ShadowDepth`]).
+    Shadow(DepthImage),
 }
 
-/// Renders `view`'s objects, sampling `maps`.
+/// Renders `view`'s objects, sampling `maps`, each light shadowed by its maps in `shadows`
+/// (indexed by light; empty when no light casts shadows).
 pub fn render_view(
     p: &Prepared,
     view: &View,
-    maps: Maps<'_>,
+    (maps, shadows): (Maps<'_>, &[Option<LightShadow<'_>>]),
     target: LayerTarget,
     cancel: &Cancel,
 ) -> Result<(ViewImage, RasterStats)> {
@@ -93,6 +97,7 @@ pub fn render_view(
         mode: view.mode,
         grid,
         maps,
+        shadows,
     };
     let tile = (TILE_SAMPLES / s).max(1) * s;
     let (w, h) = (view.width as usize, view.height as usize);
@@ -148,6 +153,9 @@ pub fn render_view(
     p.targets.give_bands(scratch);
     let stats = stats?;
     let (width, height) = (view.width, view.height);
+    if view.writes == Writes::ShadowDepth {
+        return Ok((ViewImage::Shadow(DepthImage { width, height, depth }), stats));
+    }
     if !shaded {
         // Every channel the depth, alpha 1, in a kept colour buffer (every texel written).
         let mut texels = p.targets.color(w * h);

@@ -23,7 +23,7 @@ pub mod prepare;
 pub mod targets;
 pub mod view;
 
-pub use frame::{Frame, FrameStats, LayerImage, PassTiming};
+pub use frame::{Frame, FrameStats, LayerImage, PassTiming, ShadowImage};
 pub use graph::{Compose, Pass, PassGraph, PassKind, Target, TargetId, TargetKind};
 pub use prepare::{Drawable, LayerPlan, Prepared, prepare, prepare_with};
 pub use view::{FaceCulling, View, Writes};
@@ -35,7 +35,7 @@ use rayon::prelude::*;
 use crate::cancel::Cancel;
 use crate::composite::Operator;
 use crate::error::{Error, Result};
-use crate::image::RgbaImage;
+use crate::image::{DepthImage, RgbaImage};
 use crate::raster::RasterStats;
 use crate::shade::Maps;
 use crate::texture::Texture;
@@ -77,6 +77,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
     let mut passes = Vec::with_capacity(graph.passes().len());
     let mut layers: Vec<Option<LayerImage>> = (0..graph.targets().len()).map(|_| None).collect();
     let mut frame_maps: Vec<Option<Texture>> = (0..graph.map_slots()).map(|_| None).collect();
+    let mut frame_shadows: Vec<Option<DepthImage>> = (0..graph.shadow_slots()).map(|_| None).collect();
     // A lone layer that is not an output goes over the background as it is written, and the
     // composite takes it as it is.
     let fused = match graph.composite() {
@@ -88,6 +89,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         let views: Vec<usize> =
             stage.iter().copied().filter(|&k| matches!(graph.passes()[k].kind, PassKind::View(_))).collect();
         let maps = Maps::new(&p.maps, &frame_maps);
+        let shadows = p.light_shadows(&frame_shadows);
         let rendered: Vec<Result<(ViewImage, RasterStats, PassTiming)>> = views
             .par_iter()
             .map(|&k| {
@@ -96,7 +98,7 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
                 let t = Instant::now();
                 let over = (fused == Some(pass.writes)).then_some(p.background);
                 let target = LayerTarget { over, depth: outputs.layers };
-                let (image, rs) = layer::render_view(p, view, maps, target, cancel)?;
+                let (image, rs) = layer::render_view(p, view, (maps, &shadows), target, cancel)?;
                 Ok((image, rs, PassTiming::since(pass.name.clone(), t)))
             })
             .collect();
@@ -114,6 +116,9 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
                 }
                 (ViewImage::Map(texture), TargetKind::Map { slot }) => {
                     frame_maps[slot as usize] = Some(*texture)
+                }
+                (ViewImage::Shadow(depth), TargetKind::Shadow { slot }) => {
+                    frame_shadows[slot as usize] = Some(depth)
                 }
                 _ => return Err(Error::Internal(format!("pass `{}` wrote the wrong kind", pass.name))),
             }
@@ -138,7 +143,18 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
         m.levels.into_iter().for_each(|l| p.targets.give_color(l.texels));
     }
     let (image, layers) = image.ok_or_else(|| Error::Internal("no pass wrote the frame's image".into()))?;
-    Ok(Frame { image, layers, passes, stats })
+    let mut shadow_maps = Vec::new();
+    for t in graph.targets() {
+        let TargetKind::Shadow { slot } = t.kind else { continue };
+        let Some(depth) = frame_shadows[slot as usize].take() else { continue };
+        if outputs.layers {
+            let name = t.name.strip_prefix("shadow:").unwrap_or(&t.name).to_string();
+            shadow_maps.push(ShadowImage { name, depth });
+        } else {
+            p.targets.give_depth(depth.depth);
+        }
+    }
+    Ok(Frame { image, layers, shadow_maps, passes, stats })
 }
 
 /// The composite pass: `layers` (in the order the pass reads them) combined as `compose` says,

@@ -20,6 +20,9 @@ pub enum Writes {
     /// The nearest window depth per pixel (1 where nothing is drawn) as a map that later passes
     /// sample (every channel the depth, alpha 1): nothing is shaded.
     DepthMap,
+    /// The nearest window depth per pixel (1 where nothing is drawn), one float a texel: a
+    /// light's shadow map, which shading compares against ([`crate::shade::shadow`]).
+    ShadowDepth,
 }
 
 /// Which faces a view culls.

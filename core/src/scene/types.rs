@@ -253,24 +253,50 @@ impl Default for SpotLight {
     }
 }
 
-/// Shadow-map settings of a light.
+/// Shadow-map settings of a light. The biases are in texels of the map (the world size of a
+/// texel where the receiver is), so that one set of values suits a scene of any scale; the
+/// depth compare is against the receiver's own plane (the triangle's, extrapolated to each
+/// texel the filter reads), so a plane lit at any angle needs no slope-scaled bias to be free
+/// of acne.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Shadow {
-    /// Depth map side in texels (1 to the configured limit, 8192 by default).
+    /// Depth map side in texels (1 to the configured limit, 8192 by default); a point light has
+    /// six such maps.
     pub size: u32,
-    /// Constant depth bias, in normalised depth units (0 or more).
+    /// Constant bias: the receiver is moved this many texels towards the light (0 or more).
     pub bias: f32,
-    /// Slope-scaled depth bias, multiplying the depth slope (0 or more).
+    /// Slope-scaled bias: this many texels times the tangent of the angle between the light
+    /// and the receiver's face normal (at most 8), towards the light (0 or more).
     pub slope_bias: f32,
-    /// Percentage-closer filtering kernel width in texels, 1 to 15; 1 is a hard shadow.
+    /// Normal-offset bias: the receiver is moved this many texels along its face normal, times
+    /// the sine of that angle (0 or more).
+    pub normal_offset: f32,
+    /// Percentage-closer filtering kernel width in texels, 1 to 15: 1 is a hard shadow (the
+    /// nearest texel), 2 the bilinear-weighted compare of the four nearest (GL's LINEAR
+    /// compare), k a box of k − 1 texels (so k × k texels) weighted by area.
     pub pcf: u32,
+    /// The world-space box a directional light's map covers (as seen along the light); fitted
+    /// to what can cast a shadow on what the camera sees when absent. Ignored by point and
+    /// spot lights, whose maps follow from their position (and cone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<Bounds>,
 }
 
 impl Default for Shadow {
     fn default() -> Self {
-        Shadow { size: 2048, bias: 0.0005, slope_bias: 1.5, pcf: 3 }
+        Shadow { size: 2048, bias: 0.5, slope_bias: 0.0, normal_offset: 0.0, pcf: 3, bounds: None }
     }
+}
+
+/// An axis-aligned box in world space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Bounds {
+    /// The lowest corner.
+    pub min: [f32; 3],
+    /// The highest corner.
+    pub max: [f32; 3],
 }
 
 /// An environment map: exactly one of `cube`, `latlong` or `sphere`, plus an `intensity`.

@@ -14,11 +14,6 @@ pub fn unsupported(scene: &Scene) -> Vec<Error> {
     let mut out = Vec::new();
     let mut flag = |pointer: String, feature: &str| out.push(Error::unsupported(pointer, feature));
 
-    for (i, light) in scene.lights.iter().enumerate() {
-        if light.shadow().is_some() {
-            flag(join(&join(&join("/lights", i), light.kind()), "shadow"), "shadow maps");
-        }
-    }
     if scene.environment.is_some() {
         flag("/environment".into(), "environment maps");
     }

@@ -160,6 +160,17 @@ impl Check<'_> {
         self.size(&join(p, "size"), s.size, "shadow map size", self.limits.max_shadow_size);
         self.num(&join(p, "bias"), s.bias, |v| v >= 0.0, "0 or more");
         self.num(&join(p, "slope_bias"), s.slope_bias, |v| v >= 0.0, "0 or more");
+        self.num(&join(p, "normal_offset"), s.normal_offset, |v| v >= 0.0, "0 or more");
+        if let Some(b) = &s.bounds {
+            let q = join(p, "bounds");
+            let (lo, hi) = (self.vec(&join(&q, "min"), &b.min), self.vec(&join(&q, "max"), &b.max));
+            if lo && hi {
+                let ok = (0..3).all(|k| b.min[k] <= b.max[k]);
+                if !ok {
+                    self.scene(&q, "every component of `min` must be at most the same of `max`".into());
+                }
+            }
+        }
         let rule = format!("a kernel width from 1 (hard shadows) to {MAX_PCF} texels");
         self.int(&join(p, "pcf"), s.pcf.into(), (1..=MAX_PCF).contains(&s.pcf), &rule);
     }

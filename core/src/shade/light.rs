@@ -87,14 +87,34 @@ impl Light {
 /// Blinn-Phong radiance leaving `p` towards the eye. `n` and `v` (towards the eye) are unit.
 #[inline]
 pub fn blinn_phong(lights: &[Light], ambient: Vec3, s: &SurfaceParams, p: Vec3, n: Vec3, v: Vec3) -> Vec3 {
+    blinn_phong_with(lights, ambient, s, p, n, v, |_, _| 1.0)
+}
+
+/// [`blinn_phong`] with each light's contribution times `visibility(i, l)` (light `i`, unit
+/// direction `l` towards it): the fraction of it that is not shadowed, in [0, 1].
+#[inline]
+pub fn blinn_phong_with(
+    lights: &[Light],
+    ambient: Vec3,
+    s: &SurfaceParams,
+    p: Vec3,
+    n: Vec3,
+    v: Vec3,
+    visibility: impl Fn(usize, Vec3) -> f32,
+) -> Vec3 {
     let mut diffuse = ambient;
     let mut spec = Vec3::ZERO;
-    for light in lights {
+    for (i, light) in lights.iter().enumerate() {
         let Some((l, e)) = light.incident(p) else { continue };
         let nl = n.dot(l);
         if nl <= 0.0 {
             continue;
         }
+        let seen = visibility(i, l);
+        if seen <= 0.0 {
+            continue;
+        }
+        let e = if seen < 1.0 { e * seen } else { e };
         diffuse += e * nl;
         if s.specular > 0.0 {
             let h = (l + v).normalize_or_zero();

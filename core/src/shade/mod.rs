@@ -16,6 +16,7 @@ pub mod light;
 pub mod maps;
 pub mod program;
 pub mod project;
+pub mod shadow;
 
 pub use bump::{BumpKind, BumpMap};
 pub use maps::Maps;
@@ -170,6 +171,9 @@ pub struct ShadeContext<'a> {
     pub grid: Viewport,
     /// The maps that materials' [`TextureBinding`]s index: the scene's, then the frame's.
     pub maps: Maps<'a>,
+    /// Per light (in the order of `lights`), its shadow maps, if it has any; empty when no light
+    /// casts shadows.
+    pub shadows: &'a [Option<shadow::LightShadow<'a>>],
 }
 
 /// Where [`ShadeContext::shade_tile`] writes a tile: sample `(i, j)` at `buf[j · stride + i]`

@@ -51,7 +51,8 @@ pub struct RenderDoc {
     /// Every layer's depth by layer name: 16-bit greyscale PNG, `round(65535 · d)` of the window
     /// depth `d` in [0, 1] (1 where nothing was drawn).
     pub depth: BTreeMap<String, ImageDoc>,
-    /// Every shadow map by light (none until shadow maps land).
+    /// Every shadow map by light (`light0`, or `light0:+x` for a cube face), depth as 16-bit
+    /// grey.
     pub shadow_maps: BTreeMap<String, ImageDoc>,
     /// Every dynamic cube face (none until dynamic cube maps land).
     pub cube_faces: BTreeMap<String, ImageDoc>,
@@ -233,7 +234,11 @@ pub(super) async fn render(
                     .iter()
                     .map(|l| Ok((l.name.clone(), depth_doc(&l.depth)?)))
                     .collect::<Result<_, Problem>>()?,
-                shadow_maps: BTreeMap::new(),
+                shadow_maps: frame
+                    .shadow_maps
+                    .iter()
+                    .map(|s| Ok((s.name.clone(), depth_doc(&s.depth)?)))
+                    .collect::<Result<_, Problem>>()?,
                 cube_faces: BTreeMap::new(),
                 timings: Timings::new(vec![render_ms], std::slice::from_ref(&frame.passes), &frame),
                 warnings,

@@ -10,10 +10,11 @@ mod camera;
 mod maps;
 mod materials;
 mod models;
+pub mod shadows;
 
 use std::sync::Arc;
 
-use glam::{Mat3, Mat4, Vec3};
+use glam::{DMat4, Mat3, Mat4, Vec3};
 
 use super::composite;
 use super::convert;
@@ -26,14 +27,17 @@ use crate::cancel::Cancel;
 use crate::decode::gltf;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
+use crate::image::DepthImage;
 use crate::limits::Limits;
 use crate::output::encode::Encoding8;
 use crate::raster::Cull;
 use crate::scene::{self, Scene};
 use crate::shade::light::Light;
+use crate::shade::shadow::{LightShadow, ShadowFace};
 use crate::shade::{Program, SurfaceMaterial};
 use crate::texture::Texture;
 use maps::MapTable;
+use shadows::ShadowPlan;
 
 /// One mesh to draw, placed and with its material.
 #[derive(Debug, Clone)]
@@ -100,6 +104,9 @@ pub struct Prepared {
     pub warnings: Vec<String>,
     /// Triangles made by tessellation for displacement maps (in prepare, from the camera's view).
     pub tessellated_triangles: u64,
+    /// The shadow maps of the lights that cast shadows on something the camera sees; their
+    /// faces are the graph's shadow map slots, in order.
+    pub shadows: Vec<ShadowPlan>,
 }
 
 impl Prepared {
@@ -113,6 +120,57 @@ impl Prepared {
     pub fn recycle(&self, frame: Frame) {
         self.targets.give_color(frame.image.pixels);
         frame.layers.into_iter().for_each(|l| self.targets.give_layer(l));
+        frame.shadow_maps.into_iter().for_each(|s| self.targets.give_depth(s.depth.depth));
+    }
+
+    /// Every planned shadow map face in slot order: its plan, its face index and its matrix
+    /// and side.
+    fn shadow_faces(&self) -> impl Iterator<Item = (usize, usize, &DMat4, u32)> + '_ {
+        self.shadows.iter().enumerate().flat_map(|(i, s)| {
+            s.faces.iter().enumerate().filter_map(move |(k, f)| f.as_ref().map(|(m, size)| (i, k, m, *size)))
+        })
+    }
+
+    /// Per light, its shadow maps as the shading stage reads them (`frame_shadows` by slot);
+    /// empty when no light casts shadows.
+    pub(crate) fn light_shadows<'a>(
+        &self,
+        frame_shadows: &'a [Option<DepthImage>],
+    ) -> Vec<Option<LightShadow<'a>>> {
+        if self.shadows.is_empty() {
+            return Vec::new();
+        }
+        let mut out: Vec<Option<LightShadow<'a>>> = (0..self.lights.len()).map(|_| None).collect();
+        for s in &self.shadows {
+            let faces = s.faces.iter().map(|_| None).collect();
+            out[s.light] = Some(LightShadow { params: s.params, faces, cube: s.cube });
+        }
+        for (slot, (i, k, m, size)) in self.shadow_faces().enumerate() {
+            let light = self.shadows[i].light;
+            let (Some(Some(d)), Some(ls)) = (frame_shadows.get(slot), out[light].as_mut()) else { continue };
+            ls.faces[k] = Some(ShadowFace::new(m.as_mat4(), size, &d.depth));
+        }
+        out
+    }
+
+    /// The shadow passes' views, in slot order, with their pass names.
+    fn shadow_views(&self) -> Vec<(String, View)> {
+        self.shadow_faces()
+            .map(|(i, k, m, size)| {
+                let view = View {
+                    view_proj: *m,
+                    eye: self.shadows[i].cube.unwrap_or(Vec3::ZERO),
+                    width: size,
+                    height: size,
+                    samples_per_axis: 1,
+                    mode: crate::shade::interp::Mode::Perspective,
+                    culling: super::view::FaceCulling::AsDrawn,
+                    objects: (0..self.objects.len()).collect(),
+                    writes: super::view::Writes::ShadowDepth,
+                };
+                (self.shadows[i].face_name(k), view)
+            })
+            .collect()
     }
 
     /// The camera's layers stacked with `over` in this order (the first at the bottom), in
@@ -125,7 +183,7 @@ impl Prepared {
             return Err(Error::Internal("a layer names a drawable that does not exist".into()));
         }
         let views = layers.into_iter().map(|l| (l.name, self.camera.with_objects(l.objects))).collect();
-        self.graph = PassGraph::layers(views, Compose::Stack)?;
+        self.graph = PassGraph::frame(self.shadow_views(), views, Compose::Stack)?;
         Ok(self)
     }
 
@@ -213,7 +271,8 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     };
     let camera = View { objects: (0..objects.len()).collect(), ..camera };
     let views = layers.into_iter().map(|l| (l.name, camera.with_objects(l.objects))).collect();
-    Ok(Prepared {
+    let shadows = shadows::plan(scene, &objects, &camera.view_proj);
+    let mut p = Prepared {
         width: scene.image.width,
         height: scene.image.height,
         encoding: convert::encoding(scene.image.encoding),
@@ -222,11 +281,14 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         ambient: convert::vec3(scene.ambient),
         lights: scene.lights.iter().map(convert::light).collect(),
         objects,
-        graph: PassGraph::layers(views, compose)?,
+        graph: PassGraph::layers(Vec::new(), Compose::Stack)?,
         maps: maps.maps,
         map_names: maps.names,
         targets: Targets::default(),
         warnings,
         tessellated_triangles: tessellated,
-    })
+        shadows,
+    };
+    p.graph = PassGraph::frame(p.shadow_views(), views, compose)?;
+    Ok(p)
 }

@@ -10,7 +10,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::super::bump::{BumpAt, BumpMap, BumpTexel, TriFrame};
 use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
-use super::super::light::{SurfaceParams, blinn_phong};
+use super::super::light::{SurfaceParams, blinn_phong, blinn_phong_with};
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
 use crate::geometry::Mesh;
 
@@ -189,19 +189,41 @@ impl ShadeContext<'_> {
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
             let (p, n) = s.point_and_normal(idx, wp, wv, setup.front, bump);
-            self.light(s, p, n, base.truncate()) + emitted
+            self.light(s, idx, p, n, base.truncate()) + emitted
         };
         premultiply(rgb.extend(base.w), m.alpha_mode)
     }
 
-    /// The lit programs' lighting stage: Blinn-Phong of `albedo` at world point `p` with normal
-    /// `n`, seen from the view's eye, under its lights and ambient (a shadow lookup is a factor
-    /// per light here).
+    /// The lit programs' lighting stage: Blinn-Phong of `albedo` at world point `p` (on
+    /// triangle `idx`) with normal `n`, seen from the view's eye, under its lights and ambient,
+    /// each light times the fraction of it its shadow maps let through.
     #[inline(always)]
-    fn light(&self, s: &Surface<'_>, p: Vec3, n: Vec3, albedo: Vec3) -> Vec3 {
+    fn light(&self, s: &Surface<'_>, idx: [usize; 3], p: Vec3, n: Vec3, albedo: Vec3) -> Vec3 {
         let m = &s.material;
         let v = (self.eye - p).normalize_or(Vec3::Z);
         let params = SurfaceParams { albedo, specular: m.specular, shininess: m.shininess };
-        blinn_phong(self.lights, self.ambient, &params, p, n, v)
+        if self.shadows.is_empty() {
+            return blinn_phong(self.lights, self.ambient, &params, p, n, v);
+        }
+        self.light_shadowed(s, idx, p, n, v, &params)
+    }
+
+    /// [`Self::light`] with shadows, out of line.
+    #[inline(never)]
+    fn light_shadowed(
+        &self,
+        s: &Surface<'_>,
+        idx: [usize; 3],
+        p: Vec3,
+        n: Vec3,
+        v: Vec3,
+        params: &SurfaceParams,
+    ) -> Vec3 {
+        let pos = &s.mesh.positions;
+        let tri = idx.map(|i| s.model.transform_point3(pos[i]));
+        let seen = |i: usize, l: Vec3| {
+            self.shadows.get(i).and_then(Option::as_ref).map_or(1.0, |sh| sh.visibility(p, tri, l))
+        };
+        blinn_phong_with(self.lights, self.ambient, params, p, n, v, seen)
     }
 }

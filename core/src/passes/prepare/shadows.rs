@@ -1,0 +1,317 @@
+//! The shadows step: for each light that asks for a shadow, the views its depth maps are
+//! rendered from, fitted to what can be seen (model no more than a scene needs).
+//!
+//! **Takes** the drawables (their world-space bounds), the camera's view and the scene's
+//! lights; **gives** per shadowed light a [`ShadowPlan`]: one view (directional, spot) or up to
+//! six (point: a cube; a spot wider than 60°: the cube's faces its cone reaches), each drawing
+//! every drawable as its material culls it, depth only.
+//!
+//! * **Receivers** are what the camera can see: each drawable's bounding box clipped to the
+//!   camera's frustum (a polytope; its corners). A light whose maps would see none of them gets
+//!   no pass at all, and neither does a face of a cube that sees none.
+//! * **Directional**: an orthographic map looking along the light, its x and y fitted to the
+//!   receivers (or to the scene's `bounds`), a margin of the filter's width, its depth range from
+//!   the nearest drawable that can shade them (one whose box overlaps theirs, seen along the
+//!   light) to the farthest receiver.
+//! * **Spot**: a perspective map from the light along its axis, its field of view the cone's
+//!   (and a margin of the filter's width), near and far from the drawables' boxes.
+//! * **Point**: six perspective maps, one per cube face (GL order +x, −x, +y, −y, +z, −z), each
+//!   reaching a few texels past 90° so that a filter at a face's edge reads that face alone.
+
+use glam::{DMat4, DVec3, DVec4, Vec3};
+
+use super::Drawable;
+use crate::geometry::camera;
+use crate::scene::{self, Scene};
+use crate::shade::shadow::ShadowParams;
+
+/// A light's shadow maps, as planned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShadowPlan {
+    /// The light's index in the scene.
+    pub light: usize,
+    /// Its name in passes and outputs: `light<index>`.
+    pub name: String,
+    /// How its maps are compared.
+    pub params: ShadowParams,
+    /// For a cube, the light's position (and then `faces` has six entries).
+    pub cube: Option<Vec3>,
+    /// Each map's world → clip matrix and side, or `None` for a face that sees nothing visible.
+    pub faces: Vec<Option<(DMat4, u32)>>,
+}
+
+impl ShadowPlan {
+    /// The pass name of face `k`: `shadow:light0`, or for a cube `shadow:light0:+x` and so on.
+    pub fn face_name(&self, k: usize) -> String {
+        match self.cube {
+            Some(_) => format!("shadow:{}:{}", self.name, ["+x", "-x", "+y", "-y", "+z", "-z"][k]),
+            None => format!("shadow:{}", self.name),
+        }
+    }
+}
+
+/// An axis-aligned box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Aabb {
+    min: DVec3,
+    max: DVec3,
+}
+
+impl Aabb {
+    fn empty() -> Aabb {
+        Aabb { min: DVec3::splat(f64::INFINITY), max: DVec3::splat(f64::NEG_INFINITY) }
+    }
+    fn add(&mut self, p: DVec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+    fn is_empty(&self) -> bool {
+        !(self.min.x <= self.max.x && self.min.y <= self.max.y && self.min.z <= self.max.z)
+    }
+    fn corners(&self) -> [DVec3; 8] {
+        let (a, b) = (self.min, self.max);
+        [0, 1, 2, 3, 4, 5, 6, 7].map(|k| {
+            DVec3::new(
+                if k & 1 == 0 { a.x } else { b.x },
+                if k & 2 == 0 { a.y } else { b.y },
+                if k & 4 == 0 { a.z } else { b.z },
+            )
+        })
+    }
+    fn overlaps_xy(&self, o: &Aabb) -> bool {
+        self.min.x <= o.max.x && o.min.x <= self.max.x && self.min.y <= o.max.y && o.min.y <= self.max.y
+    }
+}
+
+/// The world-space box of a drawable.
+fn world_box(d: &Drawable) -> Aabb {
+    let mut b = Aabb::empty();
+    let m = d.model.as_dmat4();
+    for p in &d.mesh.positions {
+        b.add(m.transform_point3(p.as_dvec3()));
+    }
+    b
+}
+
+/// The corners of `b` ∩ the frustum of `clip` (world → clip): every corner of each of the
+/// box's faces clipped to the frustum's six planes, and every corner of the frustum inside the
+/// box. Empty when they do not meet.
+fn clipped_corners(b: &Aabb, clip: &DMat4) -> Vec<DVec3> {
+    if b.is_empty() {
+        return Vec::new();
+    }
+    let rows = [clip.row(0), clip.row(1), clip.row(2), clip.row(3)];
+    // −w ≤ x, y, z ≤ w: six planes, each `plane · (p, 1) ≥ 0` inside.
+    let planes = [
+        rows[3] + rows[0],
+        rows[3] - rows[0],
+        rows[3] + rows[1],
+        rows[3] - rows[1],
+        rows[3] + rows[2],
+        rows[3] - rows[2],
+    ];
+    let c = b.corners();
+    let faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]];
+    let mut out = Vec::new();
+    for f in faces {
+        let mut poly: Vec<DVec3> = f.iter().map(|&k| c[k]).collect();
+        for pl in &planes {
+            let d = |p: DVec3| pl.dot(p.extend(1.0));
+            let mut next = Vec::with_capacity(poly.len() + 2);
+            for (k, &a) in poly.iter().enumerate() {
+                let b2 = poly[(k + 1) % poly.len()];
+                let (da, db) = (d(a), d(b2));
+                if da >= 0.0 {
+                    next.push(a);
+                }
+                if (da >= 0.0) != (db >= 0.0) {
+                    next.push(a + (b2 - a) * (da / (da - db)));
+                }
+            }
+            poly = next;
+            if poly.is_empty() {
+                break;
+            }
+        }
+        out.extend(poly);
+    }
+    // The frustum's corners inside the box (a frustum inside a large box touches no face).
+    if let Some(inv) = Some(clip.inverse()).filter(|m| m.is_finite()) {
+        for k in 0..8 {
+            let ndc = DVec4::new(
+                if k & 1 == 0 { -1.0 } else { 1.0 },
+                if k & 2 == 0 { -1.0 } else { 1.0 },
+                if k & 4 == 0 { -1.0 } else { 1.0 },
+                1.0,
+            );
+            let p = inv * ndc;
+            let p = p.truncate() / p.w;
+            let eps = 1e-9 * (1.0 + p.abs().max_element());
+            if p.is_finite() && (p.cmpge(b.min - eps) & p.cmple(b.max + eps)).all() {
+                out.push(p);
+            }
+        }
+    }
+    out.retain(|p| p.is_finite());
+    out
+}
+
+/// The receivers: the corners of each drawable's box clipped to the camera's frustum.
+fn receivers(boxes: &[Aabb], camera: &DMat4) -> Vec<DVec3> {
+    boxes.iter().flat_map(|b| clipped_corners(b, camera)).collect()
+}
+
+/// How many texels past a map's edge its filter may read.
+fn margin(pcf: u32) -> f64 {
+    (pcf / 2 + 2) as f64
+}
+
+/// The shadow plans of `scene`'s lights, for `objects` seen by the camera's `camera` (world →
+/// clip).
+pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<ShadowPlan> {
+    if scene.lights.iter().all(|l| l.shadow().is_none()) {
+        return Vec::new();
+    }
+    let boxes: Vec<Aabb> = objects.iter().map(world_box).collect();
+    let seen = receivers(&boxes, camera);
+    let mut plans = Vec::new();
+    for (i, light) in scene.lights.iter().enumerate() {
+        let Some(sh) = light.shadow() else { continue };
+        let params = ShadowParams {
+            bias: sh.bias,
+            slope_bias: sh.slope_bias,
+            normal_offset: sh.normal_offset,
+            pcf: sh.pcf,
+        };
+        let name = format!("light{i}");
+        let plan = match light {
+            scene::Light::Directional(d) => {
+                let dir = DVec3::from_array(d.direction.map(f64::from)).normalize();
+                let bounds = sh.bounds.as_ref().map(|b| {
+                    let mut a = Aabb::empty();
+                    a.add(DVec3::from_array(b.min.map(f64::from)));
+                    a.add(DVec3::from_array(b.max.map(f64::from)));
+                    a.corners().to_vec()
+                });
+                let face = directional(dir, bounds.as_deref().unwrap_or(&seen), &boxes, sh.size, sh.pcf);
+                ShadowPlan { light: i, name, params, cube: None, faces: vec![face.map(|m| (m, sh.size))] }
+            }
+            scene::Light::Spot(s) if s.cone_angle <= 60.0 => {
+                let pos = DVec3::from_array(s.position.map(f64::from));
+                let axis = DVec3::from_array(s.direction.map(f64::from)).normalize();
+                let half = (s.cone_angle as f64).to_radians();
+                // The cone's half-angle and the filter's margin in texels past it.
+                let t = half.tan() * (1.0 + 2.0 * margin(sh.pcf) / sh.size as f64);
+                let face = perspective(pos, axis, t, &seen, &boxes).map(|m| (m, sh.size));
+                ShadowPlan { light: i, name, params, cube: None, faces: vec![face] }
+            }
+            scene::Light::Spot(s) => {
+                let pos = DVec3::from_array(s.position.map(f64::from));
+                let axis = DVec3::from_array(s.direction.map(f64::from)).normalize();
+                // A face (half-diagonal 54.7°) reaches the cone where their axes are closer
+                // than the two half-angles.
+                let reach = (s.cone_angle as f64).to_radians() + 2f64.sqrt().atan();
+                let faces = cube(pos, sh.size, sh.pcf, &seen, &boxes, |a| a.dot(axis).acos() < reach);
+                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
+            }
+            scene::Light::Point(p) => {
+                let pos = DVec3::from_array(p.position.map(f64::from));
+                let faces = cube(pos, sh.size, sh.pcf, &seen, &boxes, |_| true);
+                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
+            }
+        };
+        if plan.faces.iter().any(Option::is_some) {
+            plans.push(plan);
+        }
+    }
+    plans
+}
+
+/// Some unit vector not parallel to `d`, for a view's up.
+fn up_for(d: DVec3) -> DVec3 {
+    if d.y.abs() < 0.99 { DVec3::Y } else { DVec3::X }
+}
+
+/// The orthographic map of a light travelling along `dir` that covers the points `cover`
+/// (fitted in x and y, with the filter's margin) and every drawable box that can shade them.
+fn directional(dir: DVec3, cover: &[DVec3], boxes: &[Aabb], size: u32, pcf: u32) -> Option<DMat4> {
+    if cover.is_empty() {
+        return None;
+    }
+    let view = camera::look_at(DVec3::ZERO, dir, up_for(dir))?;
+    let to_view = |p: DVec3| view.transform_point3(p);
+    let mut r = Aabb::empty();
+    cover.iter().for_each(|&p| r.add(to_view(p)));
+    // Casters: boxes that overlap the receivers seen along the light.
+    let mut near = r.max.z;
+    for b in boxes {
+        let mut v = Aabb::empty();
+        b.corners().iter().for_each(|&p| v.add(to_view(p)));
+        if !v.is_empty() && v.overlaps_xy(&r) {
+            near = near.max(v.max.z);
+        }
+    }
+    // View space looks down −z: depth is −z, from the nearest caster to the farthest receiver.
+    let (n, f) = (-near, -r.min.z);
+    let extent = (r.max.x - r.min.x).max(r.max.y - r.min.y).max(1e-6);
+    let pad = extent * margin(pcf) / size as f64;
+    let depth_pad = (f - n).abs().max(extent) * 1e-3 + 1e-6;
+    let (l, rt) = (r.min.x - pad, r.max.x + pad);
+    let (b, t) = (r.min.y - pad, r.max.y + pad);
+    let proj = camera::ortho(l, rt, b, t, n - depth_pad, f + depth_pad);
+    Some(proj * view).filter(|m| m.is_finite())
+}
+
+/// Near and far of a perspective map from `pos` along `axis`: the nearest and farthest of the
+/// points `cover` and the drawable boxes, in front of the light.
+fn depth_range(pos: DVec3, axis: DVec3, cover: &[DVec3], boxes: &[Aabb]) -> Option<(f64, f64)> {
+    let far = cover.iter().map(|&p| (p - pos).dot(axis)).fold(f64::NEG_INFINITY, f64::max);
+    if far.is_nan() || far <= 0.0 {
+        return None;
+    }
+    // The nearest caster: a box's nearest point to the light (0 if the light is inside it).
+    let mut nearest = far;
+    for b in boxes.iter().filter(|b| !b.is_empty()) {
+        let closest = pos.clamp(b.min, b.max);
+        nearest = nearest.min((closest - pos).length());
+    }
+    let far = far * 1.001 + 1e-6;
+    Some((nearest.max(far * 1e-4), far))
+}
+
+/// A perspective map from `pos` along `axis` with half-width `t` (the tangent of its half
+/// field of view), or `None` if it sees none of the points `cover`.
+fn perspective(pos: DVec3, axis: DVec3, t: f64, cover: &[DVec3], boxes: &[Aabb]) -> Option<DMat4> {
+    let view = camera::look_at(pos, pos + axis, up_for(axis))?;
+    let (near, far) = depth_range(pos, axis, cover, boxes)?;
+    let fov = 2.0 * t.atan().to_degrees();
+    let vp = camera::perspective(fov, 1.0, near, far) * view;
+    // Does it see any receiver? Clip their hull's box to its frustum.
+    let mut hull = Aabb::empty();
+    cover.iter().for_each(|&p| hull.add(p));
+    (!clipped_corners(&hull, &vp).is_empty() && vp.is_finite()).then_some(vp)
+}
+
+/// The six faces of a cube around `pos` (GL order), each reaching the filter's margin past
+/// 90°; a face is planned where `wanted` holds for its axis and it sees a receiver.
+fn cube(
+    pos: DVec3,
+    size: u32,
+    pcf: u32,
+    cover: &[DVec3],
+    boxes: &[Aabb],
+    wanted: impl Fn(DVec3) -> bool,
+) -> Vec<Option<(DMat4, u32)>> {
+    let axes = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
+    let t = 1.0 + 2.0 * margin(pcf) / size as f64;
+    axes.iter()
+        .map(|&a| {
+            if !wanted(a) {
+                return None;
+            }
+            // The receivers this face can see: in front of it.
+            let front: Vec<DVec3> = cover.iter().copied().filter(|&p| (p - pos).dot(a) > 0.0).collect();
+            perspective(pos, a, t, &front, boxes).map(|m| (m, size))
+        })
+        .collect()
+}

@@ -1,0 +1,235 @@
+//! The shadow stage of the lit programs: how much of a light reaches a shaded point, from the
+//! light's depth map (or, for a point light, the cube of six).
+//!
+//! **Takes** the world-space point, its triangle (world-space vertices, so its face normal and
+//! its plane), the direction to the light, and the light's [`LightShadow`]: each map's world →
+//! clip matrix and its window depths (`z/w·½ + ½`, 1 where nothing was drawn, texel `(i, j)` at
+//! the centre `(i + ½, j + ½)`, row 0 at the top, as the rasterizer writes them); **gives** the
+//! fraction of the light that is not blocked, in [0, 1].
+//!
+//! * **Receiver plane.** The depth compared at each texel the filter reads is the receiver's
+//!   own plane (the triangle's, in the map's window space, where a plane's depth is affine in
+//!   x and y for orthographic and perspective maps alike) at that texel's centre, not the
+//!   point's depth: a plane lit at any angle compares equal to itself, so slope-scaled bias is
+//!   not needed against acne (the map's texel holds the same plane's depth at the same centre).
+//!   Where the plane cannot be found (a triangle edge-on to the light or behind it) the point's
+//!   own depth is compared.
+//! * **Bias**, in texels of the map at the receiver (`T`, the world size of a texel there):
+//!   the receiver is moved towards the light by `(bias + slope_bias · tan θ) · T` (tan θ at
+//!   most 8) and along its face normal by `normal_offset · sin θ · T`, θ the angle between the
+//!   face normal (turned towards the light) and the light.
+//! * **Filter** (`pcf`): 1 compares the nearest texel; k ≥ 2 weighs the compares of the texels
+//!   under a box of k − 1 texels centred on the point by the area each covers (2 is GL's
+//!   bilinear-weighted LINEAR compare). Texels outside the map are lit (a map is fitted to
+//!   what can cast a shadow on what is seen).
+//! * **Cube** (a point light): the face is the major axis of the direction from the light, as
+//!   for a cube map; each face's frustum reaches a few texels past its 90°, so a filter near a
+//!   face's edge reads that face alone and no seam shows.
+
+use glam::{Mat4, Vec3, Vec4};
+
+/// How a light's maps are compared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShadowParams {
+    /// Texels towards the light.
+    pub bias: f32,
+    /// Texels towards the light per unit of tan θ.
+    pub slope_bias: f32,
+    /// Texels along the face normal per unit of sin θ.
+    pub normal_offset: f32,
+    /// Filter width in texels (1: nearest).
+    pub pcf: u32,
+}
+
+/// The largest tan θ the slope-scaled bias uses (about 83°).
+const MAX_TAN: f32 = 8.0;
+
+/// One depth map of a light.
+#[derive(Debug, Clone, Copy)]
+pub struct ShadowFace<'a> {
+    /// World → the map's clip space.
+    pub clip: Mat4,
+    /// Side in texels.
+    pub size: u32,
+    /// Window depths, row 0 at the top (`size²` of them).
+    pub depth: &'a [f32],
+    /// `2 / (size · |row 0 of clip|)`: times the clip `w` of a point, a texel's world size there.
+    pub texel: f32,
+}
+
+impl<'a> ShadowFace<'a> {
+    /// The face for `clip` and its `depth` map of side `size`.
+    pub fn new(clip: Mat4, size: u32, depth: &'a [f32]) -> Self {
+        let row0 = Vec3::new(clip.x_axis.x, clip.y_axis.x, clip.z_axis.x);
+        ShadowFace { clip, size, depth, texel: 2.0 / (size as f32 * row0.length()) }
+    }
+}
+
+/// A light's shadow: one map (directional, spot), or a cube of six around `position` (point),
+/// each face then at its GL index (+x, −x, +y, −y, +z, −z) or absent where nothing it would
+/// see is visible.
+#[derive(Debug, Clone)]
+pub struct LightShadow<'a> {
+    /// How the maps are compared.
+    pub params: ShadowParams,
+    /// The maps.
+    pub faces: Vec<Option<ShadowFace<'a>>>,
+    /// For a cube, the light's position.
+    pub cube: Option<Vec3>,
+}
+
+impl LightShadow<'_> {
+    /// The fraction of the light reaching `p` on the triangle `tri` (world space), `l` the unit
+    /// direction from `p` to the light.
+    pub fn visibility(&self, p: Vec3, tri: [Vec3; 3], l: Vec3) -> f32 {
+        let face = match self.cube {
+            Some(c) => self.faces.get(cube_face(p - c)).copied().flatten(),
+            None => self.faces.first().copied().flatten(),
+        };
+        let Some(face) = face else { return 1.0 };
+        let c = face.clip * p.extend(1.0);
+        if c.w.is_nan() || c.w <= 0.0 {
+            // Behind the light's eye: nothing there shadows it.
+            return 1.0;
+        }
+        // The face normal turned towards the light, and the angle to it.
+        let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero();
+        let n = if n.dot(l) < 0.0 { -n } else { n };
+        let cos = n.dot(l).clamp(0.0, 1.0);
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let tan = if cos > 0.0 { (sin / cos).min(MAX_TAN) } else { MAX_TAN };
+        let t = face.texel * c.w;
+        let q = &self.params;
+        let offset = l * ((q.bias + q.slope_bias * tan) * t) + n * (q.normal_offset * sin * t);
+        let Some((x, y, z)) = window(&face, p + offset) else { return 1.0 };
+        let plane = Plane::through(&face, tri.map(|v| v + offset));
+        let depth_at = |cx: f32, cy: f32| plane.map_or(z, |pl| pl.at(cx, cy));
+        filter(&face, q.pcf, x, y, depth_at)
+    }
+}
+
+/// The cube face (GL order) of direction `d`: its major axis.
+pub fn cube_face(d: Vec3) -> usize {
+    let a = d.abs();
+    if a.x >= a.y && a.x >= a.z {
+        usize::from(d.x < 0.0)
+    } else if a.y >= a.z {
+        2 + usize::from(d.y < 0.0)
+    } else {
+        4 + usize::from(d.z < 0.0)
+    }
+}
+
+/// `p` in `face`'s window space (x, y in texels from the top left, z the window depth), or
+/// `None` behind the light or not finite.
+#[inline]
+fn window(face: &ShadowFace<'_>, p: Vec3) -> Option<(f32, f32, f32)> {
+    let c: Vec4 = face.clip * p.extend(1.0);
+    if c.w.is_nan() || c.w <= 0.0 {
+        return None;
+    }
+    let s = face.size as f32;
+    let (x, y, z) = (c.x / c.w, c.y / c.w, c.z / c.w);
+    let out = ((x * 0.5 + 0.5) * s, (0.5 - y * 0.5) * s, z * 0.5 + 0.5);
+    (out.0.is_finite() && out.1.is_finite() && out.2.is_finite()).then_some(out)
+}
+
+/// A triangle's window depth as a function of window x and y: `z = a·x + b·y + c`.
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    a: f32,
+    b: f32,
+    c: f32,
+}
+
+impl Plane {
+    /// The plane through `tri` in `face`'s window space, or `None` where a vertex is behind the
+    /// light or the triangle is edge-on to it (its window-space area vanishes).
+    fn through(face: &ShadowFace<'_>, tri: [Vec3; 3]) -> Option<Plane> {
+        let [p0, p1, p2] = [window(face, tri[0])?, window(face, tri[1])?, window(face, tri[2])?];
+        let (x1, y1, z1) = (p1.0 - p0.0, p1.1 - p0.1, p1.2 - p0.2);
+        let (x2, y2, z2) = (p2.0 - p0.0, p2.1 - p0.1, p2.2 - p0.2);
+        let det = x1 * y2 - x2 * y1;
+        // Less than a hundredth of a texel's area: edge-on.
+        if det.is_nan() || det.abs() <= 1e-2 {
+            return None;
+        }
+        let a = (z1 * y2 - z2 * y1) / det;
+        let b = (x1 * z2 - x2 * z1) / det;
+        let plane = Plane { a, b, c: p0.2 - a * p0.0 - b * p0.1 };
+        (a.is_finite() && b.is_finite() && plane.c.is_finite()).then_some(plane)
+    }
+
+    #[inline]
+    fn at(&self, x: f32, y: f32) -> f32 {
+        self.a * x + self.b * y + self.c
+    }
+}
+
+/// The filtered compare at window position `(x, y)` of `face`, the receiver's depth at a
+/// texel centre given by `depth_at`: 1 lit, 0 in shadow.
+fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, depth_at: impl Fn(f32, f32) -> f32) -> f32 {
+    let n = face.size as i64;
+    let lit = |i: i64, j: i64| -> f32 {
+        if i < 0 || j < 0 || i >= n || j >= n {
+            return 1.0;
+        }
+        let stored = face.depth[(j * n + i) as usize];
+        let (cx, cy) = (i as f32 + 0.5, j as f32 + 0.5);
+        // GL's compare: lit where the receiver is not behind what the light sees.
+        if depth_at(cx, cy) <= stored { 1.0 } else { 0.0 }
+    };
+    if pcf <= 1 {
+        return lit(x.floor() as i64, y.floor() as i64);
+    }
+    // A box of `w` texels centred on (x, y); each texel weighted by the part of it under the
+    // box.
+    let w = (pcf - 1) as f32;
+    let (x0, x1, y0, y1) = (x - w / 2.0, x + w / 2.0, y - w / 2.0, y + w / 2.0);
+    let (i0, i1, j0, j1) = (x0.floor() as i64, x1.floor() as i64, y0.floor() as i64, y1.floor() as i64);
+    let overlap = |k: i64, lo: f32, hi: f32| (hi.min(k as f32 + 1.0) - lo.max(k as f32)).max(0.0);
+    let mut sum = 0.0;
+    for j in j0..=j1 {
+        let wy = overlap(j, y0, y1);
+        if wy <= 0.0 {
+            continue;
+        }
+        for i in i0..=i1 {
+            let wx = overlap(i, x0, x1);
+            if wx > 0.0 {
+                sum += wx * wy * lit(i, j);
+            }
+        }
+    }
+    (sum / (w * w)).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cube_faces_follow_the_major_axis_in_gl_order() {
+        let d = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+        for (k, d) in d.iter().enumerate() {
+            assert_eq!(cube_face(*d + Vec3::splat(0.1)), k);
+        }
+    }
+
+    #[test]
+    fn the_box_filter_weighs_texels_by_area_and_two_is_bilinear() {
+        // A 4 × 4 map, the left half nearer (0.2) than a receiver at 0.5, the right half clear.
+        let depth: Vec<f32> = (0..16).map(|k| if k % 4 < 2 { 0.2 } else { 1.0 }).collect();
+        let face = ShadowFace::new(Mat4::IDENTITY, 4, &depth);
+        let at = |_, _| 0.5;
+        assert_eq!(filter(&face, 1, 1.9, 1.5, at), 0.0);
+        assert_eq!(filter(&face, 1, 2.1, 1.5, at), 1.0);
+        // Bilinear: at x = 2.0 the texels of centres 1.5 and 2.5 weigh a half each.
+        assert!((filter(&face, 2, 2.0, 1.5, at) - 0.5).abs() < 1e-6);
+        assert!((filter(&face, 2, 2.25, 1.5, at) - 0.75).abs() < 1e-6);
+        // Width 3: a box of 2 texels, from 1.25 to 3.25: a quarter of it in shadow.
+        assert!((filter(&face, 3, 2.25, 1.5, at) - 0.625).abs() < 1e-6);
+        // Outside the map: lit.
+        assert_eq!(filter(&face, 1, -3.0, 1.5, at), 1.0);
+    }
+}

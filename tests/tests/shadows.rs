@@ -1,0 +1,273 @@
+//! Shadow maps against exact shadows: a sphere floating over a plane under a directional light,
+//! seen from above; each ground pixel's exact shadow found by casting a ray from its ground
+//! point towards the light against the analytic sphere. Misclassified pixels as a fraction of
+//! the exact shadow's area, for map sizes 512 to 4096 and each filter width.
+
+use glam::DVec3;
+use serde_json::{Value, json};
+use tessel_core::{Assets, Cancel, Limits};
+
+const N: u32 = 256;
+/// The sphere: centre and radius.
+const CENTRE: DVec3 = DVec3::new(0.3, 1.4, -0.2);
+const RADIUS: f64 = 0.8;
+/// The camera.
+const EYE: DVec3 = DVec3::new(0.0, 9.0, 3.0);
+const FOV_Y: f64 = 45.0;
+
+/// Direction the light travels at `elevation` degrees above the horizon (from behind the
+/// scene, as the camera sees it).
+fn light_direction(elevation: f64) -> DVec3 {
+    let e = elevation.to_radians();
+    DVec3::new(0.6 * e.cos(), -e.sin(), 0.8 * e.cos())
+}
+
+/// The box sweep's light: from the camera's side, so the box's lit faces are seen.
+fn front_light(elevation: f64) -> DVec3 {
+    let e = elevation.to_radians();
+    DVec3::new(0.6 * e.cos(), -e.sin(), -0.8 * e.cos())
+}
+
+fn scene(size: u32, pcf: u32, elevation: f64) -> Value {
+    let d = light_direction(elevation);
+    json!({
+        "image": { "width": N, "height": N, "samples": 1, "encoding": "linear" },
+        "camera": { "eye": EYE.to_array(), "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": FOV_Y, "near": 0.1, "far": 50 },
+        "background": [0, 0, 0, 1],
+        "ambient": [0.2, 0.2, 0.2],
+        "lights": [ { "directional": { "direction": d.to_array(), "color": [1, 1, 1], "intensity": 0.8,
+                      "shadow": { "size": size, "pcf": pcf } } } ],
+        "materials": { "white": { "color": [1, 1, 1], "specular": 0 } },
+        "objects": [
+            { "mesh": { "plane": { "size": [12, 12] } }, "material": "white" },
+            { "mesh": { "sphere": { "radius": RADIUS, "segments": 96, "rings": 48 } },
+              "transform": { "translate": CENTRE.to_array() }, "material": "white" }
+        ]
+    })
+}
+
+fn render(doc: &Value) -> Vec<[f32; 4]> {
+    let bytes = serde_json::to_vec(doc).unwrap();
+    tessel_core::render_scene(&bytes, &Assets::new(), &Limits::default(), &Cancel::new())
+        .expect("render")
+        .image
+        .pixels
+}
+
+/// The nearest positive hit of the ray `o + t·d` with the sphere, if any.
+fn hit_sphere(o: DVec3, d: DVec3) -> Option<f64> {
+    let oc = o - CENTRE;
+    let (b, c) = (oc.dot(d), oc.length_squared() - RADIUS * RADIUS);
+    let disc = b * b - c * d.length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let t = (-b - disc.sqrt()) / d.length_squared();
+    (t > 1e-9).then_some(t)
+}
+
+/// Per pixel: `None` where the camera's ray misses the ground or meets the sphere first (or
+/// comes within a pixel of its outline), else whether the ground point is in the exact shadow.
+fn exact(elevation: f64) -> Vec<Option<bool>> {
+    let f = (DVec3::ZERO - EYE).normalize();
+    let s = f.cross(DVec3::Y).normalize();
+    let u = s.cross(f);
+    let t = (FOV_Y.to_radians() / 2.0).tan();
+    let to_light = -light_direction(elevation);
+    let ray = |x: f64, y: f64| {
+        let (nx, ny) = ((2.0 * x / N as f64 - 1.0) * t, (1.0 - 2.0 * y / N as f64) * t);
+        (f + s * nx + u * ny).normalize()
+    };
+    let mut out = Vec::with_capacity((N * N) as usize);
+    for j in 0..N {
+        for i in 0..N {
+            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+            let d = ray(x, y);
+            // Near the sphere's outline on screen: not scored.
+            let near_outline = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)]
+                .iter()
+                .any(|&(dx, dy)| hit_sphere(EYE, ray(x + dx, y + dy)).is_some());
+            if hit_sphere(EYE, d).is_some() || near_outline || d.y >= 0.0 {
+                out.push(None);
+                continue;
+            }
+            let g = EYE + d * (-EYE.y / d.y);
+            if g.x.abs() > 5.5 || g.z.abs() > 5.5 {
+                out.push(None);
+                continue;
+            }
+            out.push(Some(hit_sphere(g, to_light).is_some()));
+        }
+    }
+    out
+}
+
+/// Misclassified ground pixels over the exact shadow's pixels (a pixel is in shadow where its
+/// light is under half the lit value).
+fn misclassified(px: &[[f32; 4]], want: &[Option<bool>], elevation: f64) -> (f64, usize) {
+    let lit = 0.2 + 0.8 * elevation.to_radians().sin() as f32;
+    let threshold = 0.2 + 0.5 * (lit - 0.2);
+    let (mut wrong, mut area) = (0usize, 0usize);
+    for (p, w) in px.iter().zip(want) {
+        let Some(shadowed) = *w else { continue };
+        assert!(p.iter().all(|c| c.is_finite()));
+        area += usize::from(shadowed);
+        wrong += usize::from((p[0] < threshold) != shadowed);
+    }
+    (wrong as f64 / area.max(1) as f64, area)
+}
+
+#[test]
+fn a_floating_sphere_s_shadow_against_the_ray_cast_one() {
+    let elevation = 55.0;
+    let want = exact(elevation);
+    let mut at_2048 = Vec::new();
+    let mut first_last = Vec::new();
+    for size in [512, 1024, 2048, 4096] {
+        for pcf in [1, 2, 3, 5] {
+            let (f, area) = misclassified(&render(&scene(size, pcf, elevation)), &want, elevation);
+            eprintln!("map {size} pcf {pcf}: {:.4} of {area} shadow pixels misclassified", f);
+            assert!(area > 2000, "the exact shadow covers {area} pixels");
+            if size == 2048 {
+                at_2048.push((pcf, f));
+            }
+            if pcf == 1 && (size == 512 || size == 4096) {
+                first_last.push(f);
+            }
+        }
+    }
+    assert!(first_last[1] < first_last[0] / 4.0, "a larger map is sharper: {first_last:?}");
+    // Measured at 2048: 0.0014 (pcf 1), 0.0009 (2), 0.0005 (3), 0.0009 (5) of 2220 pixels.
+    for (pcf, f) in at_2048 {
+        let bound = if pcf == 1 { 0.003 } else { 0.002 };
+        assert!(f < bound, "map 2048, pcf {pcf}: {f} of the shadow misclassified");
+    }
+}
+
+/// A box resting on the ground: its lowest and highest corners.
+type Cuboid = (DVec3, DVec3);
+
+/// The boxes of the sweep: a block, and a slab 2 cm thick (which shows any gap between a
+/// contact edge and its shadow: a thick caster's shadow starts at its far side's lit faces).
+const BOXES: [Cuboid; 2] = [
+    (DVec3::new(-0.6, 0.0, -0.8), DVec3::new(1.0, 1.0, 0.4)),
+    (DVec3::new(-0.6, 0.0, -0.8), DVec3::new(1.0, 0.02, 0.4)),
+];
+
+/// The nearest positive hit of `o + t·d` with box `bx` and the outward normal there.
+fn hit_box(bx: Cuboid, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
+    let (lo, hi) = bx;
+    let (mut t0, mut t1, mut n) = (1e-9, f64::INFINITY, DVec3::ZERO);
+    for k in 0..3 {
+        let (a, b) = ((lo[k] - o[k]) / d[k], (hi[k] - o[k]) / d[k]);
+        let (near, far) = if a < b { (a, b) } else { (b, a) };
+        if near > t0 {
+            t0 = near;
+            n = DVec3::ZERO;
+            n[k] = -d[k].signum();
+        }
+        t1 = t1.min(far);
+    }
+    (t0 <= t1 && n != DVec3::ZERO).then_some((t0, n))
+}
+
+/// What each pixel of the box scene should be: off the scene (`None`), ground in or out of the
+/// exact shadow, or a box face and its normal.
+#[derive(Clone, Copy)]
+enum Exact {
+    Ground { shadowed: bool },
+    Face { normal: DVec3 },
+}
+
+fn exact_box(bx: Cuboid, elevation: f64) -> Vec<Option<Exact>> {
+    let f = (DVec3::ZERO - EYE).normalize();
+    let s = f.cross(DVec3::Y).normalize();
+    let u = s.cross(f);
+    let t = (FOV_Y.to_radians() / 2.0).tan();
+    let to_light = -front_light(elevation);
+    let ray = |x: f64, y: f64| {
+        let (nx, ny) = ((2.0 * x / N as f64 - 1.0) * t, (1.0 - 2.0 * y / N as f64) * t);
+        (f + s * nx + u * ny).normalize()
+    };
+    let mut out = Vec::with_capacity((N * N) as usize);
+    for j in 0..N {
+        for i in 0..N {
+            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+            let d = ray(x, y);
+            let hit = hit_box(bx, EYE, d);
+            // Within a pixel of an outline or an edge of the box: not scored.
+            let around = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)]
+                .map(|(dx, dy)| hit_box(bx, EYE, ray(x + dx, y + dy)).map(|h| h.1));
+            if around.iter().any(|a| *a != hit.map(|h| h.1)) {
+                out.push(None);
+                continue;
+            }
+            if let Some((_, normal)) = hit {
+                out.push(Some(Exact::Face { normal }));
+                continue;
+            }
+            let g = EYE + d * (-EYE.y / d.y);
+            if d.y >= 0.0 || g.x.abs() > 5.5 || g.z.abs() > 5.5 {
+                out.push(None);
+                continue;
+            }
+            out.push(Some(Exact::Ground { shadowed: hit_box(bx, g, to_light).is_some() }));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_default_shadow_has_no_acne_and_no_gap_from_overhead_to_grazing() {
+    // A box resting on the plane, `"shadow": {}`: acne = lit pixels wrongly dark, on the
+    // ground and on the box's faces that face the light; a gap = ground the box shadows that
+    // is lit (peter-panning shows as a lit band along the contact edge).
+    for (bx, elevation) in BOXES
+        .iter()
+        .flat_map(|&b| [89.0, 75.0, 60.0, 45.0, 30.0, 20.0, 10.0, 5.0, 3.0, 2.0, 1.0].map(|e| (b, e)))
+    {
+        let want = exact_box(bx, elevation);
+        let mut doc = scene(2048, 3, elevation);
+        doc["lights"][0]["directional"]["shadow"] = json!({});
+        doc["lights"][0]["directional"]["direction"] = json!(front_light(elevation).to_array());
+        let (lo, hi) = bx;
+        let size = hi - lo;
+        doc["objects"][1] = json!({ "mesh": { "box": { "size": size.to_array() } },
+            "transform": { "translate": ((lo + hi) * 0.5).to_array() }, "material": "white" });
+        let px = render(&doc);
+        let l = -front_light(elevation);
+        let (mut acne, mut lit_px, mut gaps, mut dark_px, mut face_acne, mut face_px) = (0, 0, 0, 0, 0, 0);
+        for (p, w) in px.iter().zip(&want) {
+            assert!(p.iter().all(|c| c.is_finite()), "elevation {elevation}: not finite");
+            let half = |cos: f64| 0.2 + 0.4 * cos as f32;
+            match *w {
+                Some(Exact::Ground { shadowed: false }) => {
+                    lit_px += 1;
+                    acne += usize::from(p[0] < half(l.y));
+                }
+                Some(Exact::Ground { shadowed: true }) => {
+                    dark_px += 1;
+                    gaps += usize::from(p[0] >= half(l.y));
+                }
+                Some(Exact::Face { normal }) if normal.dot(l) > 0.2 => {
+                    face_px += 1;
+                    face_acne += usize::from(p[0] < half(normal.dot(l)));
+                }
+                _ => {}
+            }
+        }
+        eprintln!(
+            "box {:.2} high, elevation {elevation}: ground acne {acne} of {lit_px}, gaps {gaps} of {dark_px}, face acne {face_acne} of {face_px}",
+            hi.y
+        );
+        // Measured: no acne anywhere, gaps of at most 3 pixels (the shadow's outline); a band
+        // along the slab's edge a pixel wide would be dozens.
+        assert!(
+            acne <= 2 && face_acne == 0,
+            "{:.2} high, elevation {elevation}: acne {acne} + {face_acne}",
+            hi.y
+        );
+        assert!(gaps <= 6, "{:.2} high, elevation {elevation}: {gaps} shadowed pixels lit", hi.y);
+        assert!(lit_px > 50_000 && px.iter().any(|p| p[0] > 0.25), "elevation {elevation}: the frame is lit");
+    }
+}
