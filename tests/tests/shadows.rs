@@ -271,3 +271,104 @@ fn the_default_shadow_has_no_acne_and_no_gap_from_overhead_to_grazing() {
         assert!(lit_px > 50_000 && px.iter().any(|p| p[0] > 0.25), "elevation {elevation}: the frame is lit");
     }
 }
+
+/// The room of the point-light test: its half-extents (centred at the origin) and light.
+const ROOM: DVec3 = DVec3::new(3.0, 2.0, 4.0);
+const BULB: DVec3 = DVec3::new(0.1, 0.4, -0.2);
+/// The occluder, placed so its shadow falls where three cube faces meet (the light's (1, −1, 1)
+/// diagonal).
+const BALL: (DVec3, f64) = (DVec3::new(1.0, -0.5, 1.1), 0.35);
+
+fn hit_ball(o: DVec3, d: DVec3) -> Option<f64> {
+    let (c, r) = BALL;
+    let oc = o - c;
+    let (a, b, cc) = (d.length_squared(), oc.dot(d), oc.length_squared() - r * r);
+    let disc = b * b - a * cc;
+    (disc >= 0.0).then(|| (-b - disc.sqrt()) / a).filter(|&t| t > 1e-9)
+}
+
+#[test]
+fn a_point_light_s_cube_has_no_seam_against_the_ray_cast_shadow() {
+    let (w, h) = (320u32, 240u32);
+    let eye = DVec3::new(-2.2, 1.2, 3.3);
+    let target = DVec3::new(0.8, -1.2, 0.0);
+    let (ambient, intensity) = (0.05, 3.0);
+    for pcf in [1, 3] {
+        let doc = json!({
+            "image": { "width": w, "height": h, "samples": 1, "encoding": "linear" },
+            "camera": { "eye": eye.to_array(), "target": target.to_array(), "up": [0, 1, 0], "fov_y": 80, "near": 0.05, "far": 20 },
+            "background": [1, 0, 1, 1],
+            "ambient": [ambient, ambient, ambient],
+            "lights": [ { "point": { "position": BULB.to_array(), "color": [1, 1, 1], "intensity": intensity,
+                          "shadow": { "size": 1024, "pcf": pcf } } } ],
+            "materials": { "wall": { "color": [1, 1, 1], "specular": 0, "cull": "none" },
+                           "ball": { "color": [1, 1, 1], "specular": 0 } },
+            "objects": [
+                { "mesh": { "box": { "size": (ROOM * 2.0).to_array() } }, "material": "wall" },
+                { "mesh": { "sphere": { "radius": BALL.1, "segments": 64, "rings": 32 } },
+                  "transform": { "translate": BALL.0.to_array() }, "material": "ball" }
+            ]
+        });
+        let px = render(&doc);
+        // The exact image's walls: each pixel's ray from inside the room to the wall it meets.
+        let f = (target - eye).normalize();
+        let s = f.cross(DVec3::Y).normalize();
+        let u = s.cross(f);
+        let t = 40f64.to_radians().tan();
+        let aspect = w as f64 / h as f64;
+        let ray = |x: f64, y: f64| {
+            let (nx, ny) = ((2.0 * x / w as f64 - 1.0) * t * aspect, (1.0 - 2.0 * y / h as f64) * t);
+            (f + s * nx + u * ny).normalize()
+        };
+        let wall = |d: DVec3| -> (DVec3, DVec3) {
+            // Leaving the box: the nearest of the three planes ahead.
+            let mut best = (f64::INFINITY, DVec3::ZERO);
+            for k in 0..3 {
+                let t = (ROOM[k] * d[k].signum() - eye[k]) / d[k];
+                if t > 0.0 && t < best.0 {
+                    let mut n = DVec3::ZERO;
+                    n[k] = -d[k].signum();
+                    best = (t, n);
+                }
+            }
+            (eye + d * best.0, best.1)
+        };
+        let (mut wrong, mut area, mut scored) = (0, 0, 0);
+        for j in 0..h {
+            for i in 0..w {
+                let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+                let d = ray(x, y);
+                let around =
+                    [(0.0, 0.0), (-1.5, 0.0), (1.5, 0.0), (0.0, -1.5), (0.0, 1.5)].map(|(dx, dy)| {
+                        let d = ray(x + dx, y + dy);
+                        (hit_ball(eye, d).is_some(), wall(d).1)
+                    });
+                // Off the walls, or within a pixel and a half of the ball's outline or a room
+                // edge: not scored.
+                if around.iter().any(|a| *a != around[0]) || around[0].0 {
+                    continue;
+                }
+                let (g, n) = wall(d);
+                let to = BULB - g;
+                let cos = n.dot(to.normalize());
+                if cos < 0.15 {
+                    continue;
+                }
+                let e = intensity * cos / to.length_squared();
+                let shadowed = hit_ball(g, to).is_some_and(|t| t < 1.0);
+                scored += 1;
+                area += usize::from(shadowed);
+                let dark = (px[(j * w + i) as usize][0] as f64) < ambient + 0.5 * e;
+                wrong += usize::from(dark != shadowed);
+            }
+        }
+        let frac = wrong as f64 / area.max(1) as f64;
+        eprintln!(
+            "point light, pcf {pcf}: {wrong} misclassified of {scored} wall pixels ({area} in shadow): {frac:.4}"
+        );
+        assert!(area > 1500, "the ball's shadow covers {area} scored pixels");
+        // Measured: 9 (pcf 1) and 6 (pcf 3) of 3557; a seam or a face that misses part of the
+        // ball shows as hundreds.
+        assert!(frac < 0.006, "pcf {pcf}: {frac} of the shadow misclassified");
+    }
+}

@@ -12,8 +12,9 @@
 //!   x and y for orthographic and perspective maps alike) at that texel's centre, not the
 //!   point's depth: a plane lit at any angle compares equal to itself, so slope-scaled bias is
 //!   not needed against acne (the map's texel holds the same plane's depth at the same centre).
-//!   Where the plane cannot be found (a triangle edge-on to the light or behind it) the point's
-//!   own depth is compared.
+//!   The plane is found from three points of it around the shaded point (so a large triangle
+//!   that reaches behind the light has one too); where it cannot be (a triangle edge-on to the
+//!   light) the point's own depth is compared.
 //! * **Bias**, in texels of the map at the receiver (`T`, the world size of a texel there):
 //!   the receiver is moved towards the light by `(bias + slope_bias · tan θ) · T` (tan θ at
 //!   most 8) and along its face normal by `normal_offset · sin θ · T`, θ the angle between the
@@ -101,10 +102,15 @@ impl LightShadow<'_> {
         let t = face.texel * c.w;
         let q = &self.params;
         let offset = l * ((q.bias + q.slope_bias * tan) * t) + n * (q.normal_offset * sin * t);
-        let Some((x, y, z)) = window(&face, p + offset) else { return 1.0 };
-        let plane = Plane::through(&face, tri.map(|v| v + offset));
+        let q = p + offset;
+        let Some((x, y, z)) = window(&face, q) else { return 1.0 };
+        // The plane through three points of it around the (moved) point, a few texels apart:
+        // all in front of the light wherever the point is, however large the triangle.
+        let e1 = (tri[1] - tri[0]).normalize_or_zero() * (4.0 * t);
+        let e2 = n.cross(e1);
+        let plane = Plane::through(&face, [q, q + e1, q + e2]);
         let depth_at = |cx: f32, cy: f32| plane.map_or(z, |pl| pl.at(cx, cy));
-        filter(&face, q.pcf, x, y, depth_at)
+        filter(&face, self.params.pcf, x, y, depth_at)
     }
 }
 
@@ -143,8 +149,8 @@ struct Plane {
 }
 
 impl Plane {
-    /// The plane through `tri` in `face`'s window space, or `None` where a vertex is behind the
-    /// light or the triangle is edge-on to it (its window-space area vanishes).
+    /// The plane through the points `tri` in `face`'s window space, or `None` where one is
+    /// behind the light or they are edge-on to it (their window-space area vanishes).
     fn through(face: &ShadowFace<'_>, tri: [Vec3; 3]) -> Option<Plane> {
         let [p0, p1, p2] = [window(face, tri[0])?, window(face, tri[1])?, window(face, tri[2])?];
         let (x1, y1, z1) = (p1.0 - p0.0, p1.1 - p0.1, p1.2 - p0.2);

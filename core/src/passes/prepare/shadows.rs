@@ -202,7 +202,8 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let half = (s.cone_angle as f64).to_radians();
                 // The cone's half-angle and the filter's margin in texels past it.
                 let t = half.tan() * (1.0 + 2.0 * margin(sh.pcf) / sh.size as f64);
-                let face = perspective(pos, axis, t, &seen, &boxes).map(|m| (m, sh.size));
+                let face =
+                    perspective(pos, axis, t, &seen, nearest_surface(pos, objects)).map(|m| (m, sh.size));
                 ShadowPlan { light: i, name, params, cube: None, faces: vec![face] }
             }
             scene::Light::Spot(s) => {
@@ -211,12 +212,13 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 // A face (half-diagonal 54.7°) reaches the cone where their axes are closer
                 // than the two half-angles.
                 let reach = (s.cone_angle as f64).to_radians() + 2f64.sqrt().atan();
-                let faces = cube(pos, sh.size, sh.pcf, &seen, &boxes, |a| a.dot(axis).acos() < reach);
+                let near = nearest_surface(pos, objects);
+                let faces = cube(pos, sh.size, sh.pcf, &seen, near, |a| a.dot(axis).acos() < reach);
                 ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
             }
             scene::Light::Point(p) => {
                 let pos = DVec3::from_array(p.position.map(f64::from));
-                let faces = cube(pos, sh.size, sh.pcf, &seen, &boxes, |_| true);
+                let faces = cube(pos, sh.size, sh.pcf, &seen, nearest_surface(pos, objects), |_| true);
                 ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
             }
         };
@@ -262,28 +264,75 @@ fn directional(dir: DVec3, cover: &[DVec3], boxes: &[Aabb], size: u32, pcf: u32)
     Some(proj * view).filter(|m| m.is_finite())
 }
 
-/// Near and far of a perspective map from `pos` along `axis`: the nearest and farthest of the
-/// points `cover` and the drawable boxes, in front of the light.
-fn depth_range(pos: DVec3, axis: DVec3, cover: &[DVec3], boxes: &[Aabb]) -> Option<(f64, f64)> {
+/// The distance from `pos` to the nearest triangle of `objects` (its surface, not its box: a
+/// light inside a room is as near as the nearest wall, not 0).
+fn nearest_surface(pos: DVec3, objects: &[Drawable]) -> f64 {
+    let mut best = f64::INFINITY;
+    for o in objects {
+        let m = o.model.as_dmat4();
+        let v: Vec<DVec3> = o.mesh.positions.iter().map(|p| m.transform_point3(p.as_dvec3())).collect();
+        for t in o.mesh.indices.chunks_exact(3) {
+            let [a, b, c] = [v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]];
+            best = best.min((closest_on_triangle(pos, a, b, c) - pos).length());
+        }
+    }
+    best
+}
+
+/// The point of triangle `abc` closest to `p` (Ericson, *Real-Time Collision Detection*, 5.1.5).
+fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    let q = a + ab * v + ac * w;
+    if q.is_finite() { q } else { a }
+}
+
+/// Near and far of a perspective map from `pos` along `axis` with half-width `t`: the nearest
+/// surface (`nearest` away: a little nearer, and as a depth along the axis, which at the
+/// frustum's corners is the distance over √(1 + 2t²)) and the farthest of the points `cover`
+/// in front of the light.
+fn depth_range(pos: DVec3, axis: DVec3, t: f64, cover: &[DVec3], nearest: f64) -> Option<(f64, f64)> {
+    let nearest = nearest / (1.0 + 2.0 * t * t).sqrt();
     let far = cover.iter().map(|&p| (p - pos).dot(axis)).fold(f64::NEG_INFINITY, f64::max);
     if far.is_nan() || far <= 0.0 {
         return None;
     }
-    // The nearest caster: a box's nearest point to the light (0 if the light is inside it).
-    let mut nearest = far;
-    for b in boxes.iter().filter(|b| !b.is_empty()) {
-        let closest = pos.clamp(b.min, b.max);
-        nearest = nearest.min((closest - pos).length());
-    }
     let far = far * 1.001 + 1e-6;
-    Some((nearest.max(far * 1e-4), far))
+    Some(((0.9 * nearest).min(far * 0.5).max(far * 1e-4), far))
 }
 
 /// A perspective map from `pos` along `axis` with half-width `t` (the tangent of its half
 /// field of view), or `None` if it sees none of the points `cover`.
-fn perspective(pos: DVec3, axis: DVec3, t: f64, cover: &[DVec3], boxes: &[Aabb]) -> Option<DMat4> {
+fn perspective(pos: DVec3, axis: DVec3, t: f64, cover: &[DVec3], nearest: f64) -> Option<DMat4> {
     let view = camera::look_at(pos, pos + axis, up_for(axis))?;
-    let (near, far) = depth_range(pos, axis, cover, boxes)?;
+    let (near, far) = depth_range(pos, axis, t, cover, nearest)?;
     let fov = 2.0 * t.atan().to_degrees();
     let vp = camera::perspective(fov, 1.0, near, far) * view;
     // Does it see any receiver? Clip their hull's box to its frustum.
@@ -299,7 +348,7 @@ fn cube(
     size: u32,
     pcf: u32,
     cover: &[DVec3],
-    boxes: &[Aabb],
+    nearest: f64,
     wanted: impl Fn(DVec3) -> bool,
 ) -> Vec<Option<(DMat4, u32)>> {
     let axes = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
@@ -311,7 +360,7 @@ fn cube(
             }
             // The receivers this face can see: in front of it.
             let front: Vec<DVec3> = cover.iter().copied().filter(|&p| (p - pos).dot(a) > 0.0).collect();
-            perspective(pos, a, t, &front, boxes).map(|m| (m, size))
+            perspective(pos, a, t, &front, nearest).map(|m| (m, size))
         })
         .collect()
 }
