@@ -372,3 +372,71 @@ fn a_point_light_s_cube_has_no_seam_against_the_ray_cast_shadow() {
         assert!(frac < 0.006, "pcf {pcf}: {frac} of the shadow misclassified");
     }
 }
+
+/// The floating-sphere scene with its one light replaced by `light`.
+fn with_light(light: Value) -> Value {
+    let mut doc = scene(512, 3, 45.0);
+    doc["lights"] = json!([light]);
+    doc
+}
+
+#[test]
+fn awkward_lights_give_finite_frames_and_bad_sizes_are_refused() {
+    let shadow = json!({ "size": 256, "pcf": 3 });
+    let cases = [
+        // Inside the sphere: everything outside it is in its shadow, the ground dark.
+        (
+            "a point light inside the sphere",
+            json!({ "point": { "position": CENTRE.to_array(), "intensity": 20, "shadow": shadow } }),
+        ),
+        (
+            "a point light at the camera",
+            json!({ "point": { "position": EYE.to_array(), "intensity": 60, "shadow": shadow } }),
+        ),
+        (
+            "a spot light under the ground looking up",
+            json!({ "spot": { "position": [0, -1, 0], "direction": [0, 1, 0], "cone_angle": 40, "intensity": 20, "shadow": shadow } }),
+        ),
+        (
+            "a wide spot light",
+            json!({ "spot": { "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 85, "penumbra": 5, "intensity": 40, "shadow": shadow } }),
+        ),
+        (
+            "a directional light from below",
+            json!({ "directional": { "direction": [0, 1, 0], "shadow": shadow } }),
+        ),
+        (
+            "a grazing directional light",
+            json!({ "directional": { "direction": [1, -0.0001, 0], "shadow": shadow } }),
+        ),
+        (
+            "bounds that miss everything",
+            json!({ "directional": { "direction": [0.3, -1, 0.2], "shadow": { "size": 64, "bounds": { "min": [50, 50, 50], "max": [51, 51, 51] } } } }),
+        ),
+    ];
+    for (what, light) in cases {
+        let px = render(&with_light(light));
+        assert!(px.iter().flatten().all(|c| c.is_finite()), "{what}: not finite");
+        assert!(px.iter().any(|p| p[0] > 0.0), "{what}: all black");
+    }
+    // Inside the sphere, the ground is in its shadow: ambient alone.
+    let inside = render(&with_light(cases_inside()));
+    let ground = exact(45.0);
+    let lit = inside.iter().zip(&ground).filter(|(p, g)| g.is_some() && p[0] > 0.2 + 1e-4).count();
+    assert_eq!(lit, 0, "a light inside a closed caster lights nothing outside it");
+    // Size 0 and over the limit: 422 with the pointer.
+    for (size, what) in [(0, "size"), (8193, "size")] {
+        let mut doc = scene(512, 3, 45.0);
+        doc["lights"][0]["directional"]["shadow"]["size"] = json!(size);
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        let err = tessel_core::render_scene(&bytes, &Assets::new(), &Limits::default(), &Cancel::new())
+            .expect_err("refused");
+        let text = err.to_string();
+        assert!(text.contains("/lights/0/directional/shadow/size"), "{size}: {text}");
+        assert!(text.contains(what));
+    }
+}
+
+fn cases_inside() -> Value {
+    json!({ "point": { "position": CENTRE.to_array(), "intensity": 20, "shadow": { "size": 256 } } })
+}

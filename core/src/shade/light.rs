@@ -54,7 +54,7 @@ pub struct SurfaceParams {
 
 impl Light {
     /// Direction to the light and incident radiance at `p`, or `None` when it cannot reach.
-    #[inline]
+    #[inline(always)]
     pub fn incident(&self, p: Vec3) -> Option<(Vec3, Vec3)> {
         match *self {
             Light::Directional { to_light, radiance } => Some((to_light, radiance)),

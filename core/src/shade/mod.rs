@@ -34,6 +34,7 @@ use bump::{HeightFrame, TriFrame};
 use interp::{Mode, Plane2, PlaneRow, TriSetup};
 use light::Light;
 use program::textured::Batch;
+use shadow::ShadowTri;
 
 /// A material, resolved for shading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,6 +205,9 @@ pub struct ShadeScratch {
     planes: Vec<Option<Plane2>>,
     /// Per run setup, its triangle's height-map stage (bumped surfaces with a height map).
     heights: Vec<Option<HeightFrame>>,
+    /// Per run setup, per light, its triangle as the light's shadow map sees it (lit surfaces
+    /// under directional and spot lights with shadows): `lights.len()` entries a run.
+    shadow_tris: Vec<Option<ShadowTri>>,
     lookups: Lookups,
     texels: Vec<[f32; 4]>,
     /// A row's batch of lookups.
@@ -245,6 +249,8 @@ pub(crate) struct Span<'s, 'p> {
     plane: Option<&'p Plane2>,
     /// Its triangle's height-map stage (a bumped surface with a height map).
     height: Option<&'p HeightFrame>,
+    /// Per light, its triangle's shadow set-up (empty when no light casts shadows).
+    shadow: &'p [Option<ShadowTri>],
     row: Row,
     span: Range<usize>,
 }
@@ -293,6 +299,7 @@ impl<'a> ShadeContext<'a> {
             cols,
             planes,
             heights,
+            shadow_tris,
             lookups,
             texels,
             row_batch,
@@ -408,6 +415,19 @@ impl<'a> ShadeContext<'a> {
             let normals = idx.map(|i| s.mesh.normals.get(i).copied().unwrap_or(Vec3::ZERO));
             height_of(s).and_then(|b| TriFrame::new(s, &b, idx)).and_then(|f| f.height(normals))
         }));
+        // The shadow set-up of lit triangles, once per triangle per light.
+        shadow_tris.clear();
+        if !self.shadows.is_empty() {
+            for (sk, idx, _) in setups.iter() {
+                let s = &self.surfaces[*sk as usize];
+                let lit = !s.material.unlit;
+                let p = &s.mesh.positions;
+                let tri = idx.map(|i| s.model.transform_point3(p[i as usize]));
+                shadow_tris.extend(
+                    self.shadows.iter().map(|l| l.as_ref().filter(|_| lit).and_then(|l| l.triangle(tri))),
+                );
+            }
+        }
         let (sx, sy) = (2.0 / self.grid.width as f64, 2.0 / self.grid.height as f64);
         let out = TileOut { buf: out, stride, over };
         if colours_alone {
@@ -418,7 +438,7 @@ impl<'a> ShadeContext<'a> {
             vis.rect,
             [sx, sy],
             (slot, uniform),
-            (setups, planes, heights),
+            (setups, planes, heights, shadow_tris),
             (lookups, texels, row_batch),
             out,
         );
@@ -437,7 +457,12 @@ impl<'a> ShadeContext<'a> {
         r: TileRect,
         step: [f64; 2],
         (slot, uniform): (&[u32], &[bool]),
-        (setups, planes, heights): (&[RunSetup], &[Option<Plane2>], &[Option<HeightFrame>]),
+        (setups, planes, heights, shadow_tris): (
+            &[RunSetup],
+            &[Option<Plane2>],
+            &[Option<HeightFrame>],
+            &[Option<ShadowTri>],
+        ),
         (lookups, texels, batch): (&mut Lookups, &mut Vec<[f32; 4]>, &mut RowBatch),
         out: TileOut<'_>,
     ) {
@@ -473,7 +498,10 @@ impl<'a> ShadeContext<'a> {
                 let surface = &self.surfaces[*sk as usize];
                 let plane = planes.get(run as usize).and_then(Option::as_ref);
                 let height = heights.get(run as usize).and_then(Option::as_ref);
-                let s = Span { surface, idx: idx.map(|i| i as usize), setup, plane, height, row, span };
+                let nl = self.shadows.len();
+                let shadow = shadow_tris.get(run as usize * nl..(run as usize + 1) * nl).unwrap_or(&[]);
+                let s =
+                    Span { surface, idx: idx.map(|i| i as usize), setup, plane, height, shadow, row, span };
                 // Whether the span is final: opaque, so that `over` would leave it as it is.
                 let done = match surface.program {
                     Program::VertexColour => {

@@ -77,9 +77,84 @@ pub struct LightShadow<'a> {
     pub faces: Vec<Option<ShadowFace<'a>>>,
     /// For a cube, the light's position.
     pub cube: Option<Vec3>,
+    /// For a directional light, the unit direction towards it (then a triangle's bias and
+    /// plane are the same at every sample: [`LightShadow::triangle`]).
+    pub to_light: Option<Vec3>,
+}
+
+/// A triangle as a one-map light (directional or spot) sees it, set up once per run of its
+/// samples: its vertices in the map's clip space (a sample's clip coordinates are their sum
+/// weighted by its position's weights, clip space being linear in world space), moved by the
+/// bias where the bias is the same all over the triangle (a directional light's), and the
+/// gradient of its plane's window depth (constant over a plane, orthographic or perspective).
+#[derive(Debug, Clone, Copy)]
+pub struct ShadowTri {
+    clip: [Vec4; 3],
+    gradient: Option<(f32, f32)>,
+    /// Where the bias changes along the triangle (a spot light's): its face normal, for the bias
+    /// found at each sample.
+    normal: Option<Vec3>,
 }
 
 impl LightShadow<'_> {
+    /// The set-up of triangle `tri` (world space) for a light with one map (directional or
+    /// spot): the same bias, plane and compare as [`LightShadow::visibility`], found once for
+    /// the triangle where it can be; `None` for a cube.
+    pub fn triangle(&self, tri: [Vec3; 3]) -> Option<ShadowTri> {
+        if self.cube.is_some() {
+            return None;
+        }
+        let face = self.faces.first().copied().flatten()?;
+        let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero();
+        let Some(l) = self.to_light else {
+            // A spot light: the plane's gradient from three points around the centroid (in
+            // front of the light, where its samples are), the bias per sample.
+            let centre = (tri[0] + tri[1] + tri[2]) / 3.0;
+            let c = face.clip * centre.extend(1.0);
+            let t = face.texel * c.w.abs().max(1e-6);
+            let e1 = (tri[1] - tri[0]).normalize_or_zero() * (4.0 * t);
+            let plane = Plane::through(&face, [centre, centre + e1, centre + n.cross(e1)]);
+            return Some(ShadowTri {
+                clip: tri.map(|v| face.clip * v.extend(1.0)),
+                gradient: plane.map(|p| (p.a, p.b)),
+                normal: Some(n),
+            });
+        };
+        let offset = self.offset(n, l, face.texel);
+        let moved = tri.map(|v| v + offset);
+        let gradient = Plane::through(&face, moved).map(|p| (p.a, p.b));
+        Some(ShadowTri { clip: moved.map(|v| face.clip * v.extend(1.0)), gradient, normal: None })
+    }
+
+    /// The fraction of the light reaching the point of weights `w` (its position's) on the
+    /// triangle set up as `t`, `l` the unit direction from it to the light.
+    #[inline]
+    pub fn visibility_at(&self, t: &ShadowTri, w: [f32; 3], l: Vec3) -> f32 {
+        let Some(face) = self.faces.first().copied().flatten() else { return 1.0 };
+        let mut c = t.clip[0] * w[0] + t.clip[1] * w[1] + t.clip[2] * w[2];
+        if let Some(n) = t.normal {
+            if c.w.is_nan() || c.w <= 0.0 {
+                return 1.0;
+            }
+            c += face.clip * self.offset(n, l, face.texel * c.w).extend(0.0);
+        }
+        let Some((x, y, z)) = window_of(&face, c) else { return 1.0 };
+        let (a, b) = t.gradient.unwrap_or((0.0, 0.0));
+        filter(&face, self.params.pcf, x, y, (z, a, b))
+    }
+
+    /// The bias's offset of a receiver with face normal `n` (unit, either side), `l` towards
+    /// the light, `t` the world size of a texel there.
+    #[inline]
+    fn offset(&self, n: Vec3, l: Vec3, t: f32) -> Vec3 {
+        let n = if n.dot(l) < 0.0 { -n } else { n };
+        let cos = n.dot(l).clamp(0.0, 1.0);
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let tan = if cos > 0.0 { (sin / cos).min(MAX_TAN) } else { MAX_TAN };
+        let q = &self.params;
+        l * ((q.bias + q.slope_bias * tan) * t) + n * (q.normal_offset * sin * t)
+    }
+
     /// The fraction of the light reaching `p` on the triangle `tri` (world space), `l` the unit
     /// direction from `p` to the light.
     pub fn visibility(&self, p: Vec3, tri: [Vec3; 3], l: Vec3) -> f32 {
@@ -93,24 +168,18 @@ impl LightShadow<'_> {
             // Behind the light's eye: nothing there shadows it.
             return 1.0;
         }
-        // The face normal turned towards the light, and the angle to it.
         let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero();
-        let n = if n.dot(l) < 0.0 { -n } else { n };
-        let cos = n.dot(l).clamp(0.0, 1.0);
-        let sin = (1.0 - cos * cos).max(0.0).sqrt();
-        let tan = if cos > 0.0 { (sin / cos).min(MAX_TAN) } else { MAX_TAN };
         let t = face.texel * c.w;
-        let q = &self.params;
-        let offset = l * ((q.bias + q.slope_bias * tan) * t) + n * (q.normal_offset * sin * t);
-        let q = p + offset;
+        let q = p + self.offset(n, l, t);
         let Some((x, y, z)) = window(&face, q) else { return 1.0 };
         // The plane through three points of it around the (moved) point, a few texels apart:
         // all in front of the light wherever the point is, however large the triangle.
         let e1 = (tri[1] - tri[0]).normalize_or_zero() * (4.0 * t);
         let e2 = n.cross(e1);
         let plane = Plane::through(&face, [q, q + e1, q + e2]);
-        let depth_at = |cx: f32, cy: f32| plane.map_or(z, |pl| pl.at(cx, cy));
-        filter(&face, self.params.pcf, x, y, depth_at)
+        // Relative to the point: its own depth, and the plane's gradient.
+        let (a, b) = plane.map_or((0.0, 0.0), |p| (p.a, p.b));
+        filter(&face, self.params.pcf, x, y, (z, a, b))
     }
 }
 
@@ -130,7 +199,12 @@ pub fn cube_face(d: Vec3) -> usize {
 /// `None` behind the light or not finite.
 #[inline]
 fn window(face: &ShadowFace<'_>, p: Vec3) -> Option<(f32, f32, f32)> {
-    let c: Vec4 = face.clip * p.extend(1.0);
+    window_of(face, face.clip * p.extend(1.0))
+}
+
+/// Clip coordinates `c` of `face` in its window space, as [`window`].
+#[inline]
+fn window_of(face: &ShadowFace<'_>, c: Vec4) -> Option<(f32, f32, f32)> {
     if c.w.is_nan() || c.w <= 0.0 {
         return None;
     }
@@ -140,12 +214,11 @@ fn window(face: &ShadowFace<'_>, p: Vec3) -> Option<(f32, f32, f32)> {
     (out.0.is_finite() && out.1.is_finite() && out.2.is_finite()).then_some(out)
 }
 
-/// A triangle's window depth as a function of window x and y: `z = a·x + b·y + c`.
+/// The gradient of a plane's window depth in window x and y: `z = a·x + b·y + c`.
 #[derive(Debug, Clone, Copy)]
 struct Plane {
     a: f32,
     b: f32,
-    c: f32,
 }
 
 impl Plane {
@@ -162,53 +235,70 @@ impl Plane {
         }
         let a = (z1 * y2 - z2 * y1) / det;
         let b = (x1 * z2 - x2 * z1) / det;
-        let plane = Plane { a, b, c: p0.2 - a * p0.0 - b * p0.1 };
-        (a.is_finite() && b.is_finite() && plane.c.is_finite()).then_some(plane)
-    }
-
-    #[inline]
-    fn at(&self, x: f32, y: f32) -> f32 {
-        self.a * x + self.b * y + self.c
+        (a.is_finite() && b.is_finite()).then_some(Plane { a, b })
     }
 }
 
 /// The filtered compare at window position `(x, y)` of `face`, the receiver's depth at a
-/// texel centre given by `depth_at`: 1 lit, 0 in shadow.
-fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, depth_at: impl Fn(f32, f32) -> f32) -> f32 {
+/// texel centre `(cx, cy)` being `z + a·(cx − x) + b·(cy − y)`: 1 lit, 0 in shadow.
+#[inline]
+fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, plane: (f32, f32, f32)) -> f32 {
+    compare(face, pcf, x, y, plane)
+}
+
+/// [`filter`]'s compares (the receiver's depth relative to the point, so that the steps stay
+/// small however far the point is from the map's corner).
+#[inline]
+fn compare(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, (z, a, b): (f32, f32, f32)) -> f32 {
     let n = face.size as i64;
-    let lit = |i: i64, j: i64| -> f32 {
+    let at = |i: i64, j: i64| z + a * (i as f32 + 0.5 - x) + b * (j as f32 + 0.5 - y);
+    if pcf <= 1 {
+        let (i, j) = (x.floor() as i64, y.floor() as i64);
         if i < 0 || j < 0 || i >= n || j >= n {
             return 1.0;
         }
-        let stored = face.depth[(j * n + i) as usize];
-        let (cx, cy) = (i as f32 + 0.5, j as f32 + 0.5);
-        // GL's compare: lit where the receiver is not behind what the light sees.
-        if depth_at(cx, cy) <= stored { 1.0 } else { 0.0 }
-    };
-    if pcf <= 1 {
-        return lit(x.floor() as i64, y.floor() as i64);
+        return if at(i, j) <= face.depth[(j * n + i) as usize] { 1.0 } else { 0.0 };
     }
     // A box of `w` texels centred on (x, y); each texel weighted by the part of it under the
-    // box.
+    // box: at most `pcf` texels along each axis, from `(i0, j0)`.
+    let k = pcf.min(MAX_TAPS as u32) as usize;
     let w = (pcf - 1) as f32;
-    let (x0, x1, y0, y1) = (x - w / 2.0, x + w / 2.0, y - w / 2.0, y + w / 2.0);
-    let (i0, i1, j0, j1) = (x0.floor() as i64, x1.floor() as i64, y0.floor() as i64, y1.floor() as i64);
-    let overlap = |k: i64, lo: f32, hi: f32| (hi.min(k as f32 + 1.0) - lo.max(k as f32)).max(0.0);
-    let mut sum = 0.0;
-    for j in j0..=j1 {
-        let wy = overlap(j, y0, y1);
-        if wy <= 0.0 {
-            continue;
+    let (x0, y0) = (x - w / 2.0, y - w / 2.0);
+    let (i0, j0) = (x0.floor() as i64, y0.floor() as i64);
+    let weights = |lo: f32, first: i64| {
+        let mut out = [0.0f32; MAX_TAPS];
+        for (t, o) in out.iter_mut().enumerate().take(k) {
+            let c = (first + t as i64) as f32;
+            *o = ((lo + w).min(c + 1.0) - lo.max(c)).max(0.0);
         }
-        for i in i0..=i1 {
-            let wx = overlap(i, x0, x1);
-            if wx > 0.0 {
-                sum += wx * wy * lit(i, j);
+        out
+    };
+    let (wx, wy) = (weights(x0, i0), weights(y0, j0));
+    let inside = i0 >= 0 && j0 >= 0 && i0 + k as i64 <= n && j0 + k as i64 <= n;
+    let mut sum = 0.0;
+    for (u, &wv) in wy.iter().enumerate().take(k) {
+        let j = j0 + u as i64;
+        let mut row = 0.0;
+        if inside {
+            let texels = &face.depth[(j * n + i0) as usize..][..k];
+            let z = at(i0, j);
+            for (t, (&d, &wu)) in texels.iter().zip(&wx).enumerate() {
+                row += if z + a * t as f32 <= d { wu } else { 0.0 };
+            }
+        } else {
+            for (t, &wu) in wx.iter().enumerate().take(k) {
+                let i = i0 + t as i64;
+                let lit = i < 0 || j < 0 || i >= n || j >= n || at(i, j) <= face.depth[(j * n + i) as usize];
+                row += if lit { wu } else { 0.0 };
             }
         }
+        sum += wv * row;
     }
     (sum / (w * w)).clamp(0.0, 1.0)
 }
+
+/// The most texels a filter reads along an axis.
+const MAX_TAPS: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -227,7 +317,7 @@ mod tests {
         // A 4 × 4 map, the left half nearer (0.2) than a receiver at 0.5, the right half clear.
         let depth: Vec<f32> = (0..16).map(|k| if k % 4 < 2 { 0.2 } else { 1.0 }).collect();
         let face = ShadowFace::new(Mat4::IDENTITY, 4, &depth);
-        let at = |_, _| 0.5;
+        let at = (0.5, 0.0, 0.0);
         assert_eq!(filter(&face, 1, 1.9, 1.5, at), 0.0);
         assert_eq!(filter(&face, 1, 2.1, 1.5, at), 1.0);
         // Bilinear: at x = 2.0 the texels of centres 1.5 and 2.5 weigh a half each.

@@ -143,7 +143,11 @@ impl Prepared {
         let mut out: Vec<Option<LightShadow<'a>>> = (0..self.lights.len()).map(|_| None).collect();
         for s in &self.shadows {
             let faces = s.faces.iter().map(|_| None).collect();
-            out[s.light] = Some(LightShadow { params: s.params, faces, cube: s.cube });
+            let to_light = match self.lights.get(s.light) {
+                Some(Light::Directional { to_light, .. }) => Some(*to_light),
+                _ => None,
+            };
+            out[s.light] = Some(LightShadow { params: s.params, faces, cube: s.cube, to_light });
         }
         for (slot, (i, k, m, size)) in self.shadow_faces().enumerate() {
             let light = self.shadows[i].light;

@@ -27,7 +27,16 @@ impl ShadeContext<'_> {
             for ((o, i), texel) in samples {
                 let x = s.row.x(i as u32);
                 let bump = |n: Vec3, _| h.bump(n, scale * texel[0], scale * texel[1]).unwrap_or(n);
-                *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump);
+                *o = self.finish(
+                    s.surface,
+                    (s.idx, s.shadow),
+                    s.setup,
+                    [x, s.row.y],
+                    base,
+                    None,
+                    m.emissive,
+                    bump,
+                );
             }
             return;
         }
@@ -36,7 +45,16 @@ impl ShadeContext<'_> {
             let x = s.row.x(i as u32);
             let at = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
             let bump = |n, wv| at.map_or(n, |at| s.surface.bumped(&self.maps, &b, &at, n, wv));
-            *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, bump);
+            *o = self.finish(
+                s.surface,
+                (s.idx, s.shadow),
+                s.setup,
+                [x, s.row.y],
+                base,
+                None,
+                m.emissive,
+                bump,
+            );
         }
     }
 }

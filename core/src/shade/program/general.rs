@@ -11,6 +11,7 @@ use glam::{Vec2, Vec3, Vec4};
 use super::super::bump::{BumpAt, BumpMap, BumpTexel, TriFrame};
 use super::super::interp::{self, Gradient, Mode, Plane2, TriSetup};
 use super::super::light::{SurfaceParams, blinn_phong, blinn_phong_with};
+use super::super::shadow::ShadowTri;
 use super::super::{ShadeContext, Span, Surface, TextureBinding, lerp3, premultiply};
 use crate::geometry::Mesh;
 
@@ -30,7 +31,16 @@ impl ShadeContext<'_> {
             let base = m.color.extend(m.alpha);
             for (o, i) in dst.iter_mut().zip(s.span.clone()) {
                 let x = s.row.x(i as u32);
-                *o = self.finish(s.surface, s.idx, s.setup, [x, s.row.y], base, None, m.emissive, |n, _| n);
+                *o = self.finish(
+                    s.surface,
+                    (s.idx, s.shadow),
+                    s.setup,
+                    [x, s.row.y],
+                    base,
+                    None,
+                    m.emissive,
+                    |n, _| n,
+                );
             }
             return;
         }
@@ -38,7 +48,15 @@ impl ShadeContext<'_> {
         let frame = m.maps.bump.filter(|_| !m.unlit).and_then(|b| TriFrame::new(s.surface, &b, s.idx));
         for (o, i) in dst.iter_mut().zip(s.span.clone()) {
             let x = s.row.x(i as u32);
-            *o = self.shade_sample(s.surface, s.idx, s.setup, plane, [x, s.row.y], s.row.step, frame);
+            *o = self.shade_sample(
+                s.surface,
+                (s.idx, s.shadow),
+                s.setup,
+                plane,
+                [x, s.row.y],
+                s.row.step,
+                frame,
+            );
         }
     }
 
@@ -49,7 +67,7 @@ impl ShadeContext<'_> {
     fn shade_sample(
         &self,
         s: &Surface<'_>,
-        idx: [usize; 3],
+        (idx, shadow): ([usize; 3], &[Option<ShadowTri>]),
         setup: &TriSetup,
         plane: Option<&Plane2>,
         [x, y]: [f64; 2],
@@ -74,14 +92,14 @@ impl ShadeContext<'_> {
         };
         let bumped = footprint.as_ref().filter(|_| bump.is_some()).and_then(at);
         let Some(t) = m.maps.color else {
-            return self.finish_bumped(s, idx, setup, [x, y], base, None, emitted, bumped);
+            return self.finish_bumped(s, (idx, shadow), setup, [x, y], base, None, emitted, bumped);
         };
         if let Some((uv, du, dv)) = plane.and_then(|p| p.at(x, y)) {
             if let Some(map) = self.maps.get(t.map) {
                 let (duv_dx, duv_dy) = (du * step[0] as f32, dv * step[1] as f32);
                 base *= Vec4::from_array(map.sample(&t.sampler, uv, duv_dx, duv_dy));
             }
-            return self.finish_bumped(s, idx, setup, [x, y], base, None, emitted, bumped);
+            return self.finish_bumped(s, (idx, shadow), setup, [x, y], base, None, emitted, bumped);
         }
         // One sample's footprint: the derivatives per NDC unit times the sample spacing
         // `step` (screen y runs down while NDC y runs up; the footprint does not mind).
@@ -90,7 +108,7 @@ impl ShadeContext<'_> {
             base *= Vec4::from_array(texel);
         }
         let bumped = bump.and_then(|_| at(&g));
-        self.finish_bumped(s, idx, setup, [x, y], base, Some(g.w), emitted, bumped)
+        self.finish_bumped(s, (idx, shadow), setup, [x, y], base, Some(g.w), emitted, bumped)
     }
 
     /// [`Self::finish`] with the bump stage of a sample at `bumped`; without one, the same
@@ -100,7 +118,7 @@ impl ShadeContext<'_> {
     fn finish_bumped(
         &self,
         s: &Surface<'_>,
-        idx: [usize; 3],
+        (idx, shadow): ([usize; 3], &[Option<ShadowTri>]),
         setup: &TriSetup,
         xy: [f64; 2],
         base: Vec4,
@@ -109,8 +127,10 @@ impl ShadeContext<'_> {
         bumped: Option<BumpAt>,
     ) -> [f32; 4] {
         match (s.material.maps.bump.as_ref(), bumped) {
-            (Some(b), Some(at)) => self.finish_with_bump(s, idx, setup, xy, base, wv, emitted, b, &at),
-            _ => self.finish(s, idx, setup, xy, base, wv, emitted, |n, _| n),
+            (Some(b), Some(at)) => {
+                self.finish_with_bump(s, (idx, shadow), setup, xy, base, wv, emitted, b, &at)
+            }
+            _ => self.finish(s, (idx, shadow), setup, xy, base, wv, emitted, |n, _| n),
         }
     }
 
@@ -121,7 +141,7 @@ impl ShadeContext<'_> {
     fn finish_with_bump(
         &self,
         s: &Surface<'_>,
-        idx: [usize; 3],
+        (idx, shadow): ([usize; 3], &[Option<ShadowTri>]),
         setup: &TriSetup,
         xy: [f64; 2],
         base: Vec4,
@@ -131,7 +151,7 @@ impl ShadeContext<'_> {
         at: &BumpAt,
     ) -> [f32; 4] {
         let bump = |n, wv| s.bumped(&self.maps, b, at, n, wv);
-        self.finish(s, idx, setup, xy, base, wv, emitted, bump)
+        self.finish(s, (idx, shadow), setup, xy, base, wv, emitted, bump)
     }
 
     /// The texel of `t` at a sample with weights and derivatives `g` (its coordinate set,
@@ -168,7 +188,7 @@ impl ShadeContext<'_> {
     pub(in crate::shade) fn finish(
         &self,
         s: &Surface<'_>,
-        idx: [usize; 3],
+        (idx, shadow): ([usize; 3], &[Option<ShadowTri>]),
         setup: &TriSetup,
         [x, y]: [f64; 2],
         mut base: Vec4,
@@ -189,7 +209,7 @@ impl ShadeContext<'_> {
             // Position is never flat: lighting needs where the sample really is.
             let wp = if self.mode == Mode::Flat { setup.perspective(x, y) } else { wv };
             let (p, n) = s.point_and_normal(idx, wp, wv, setup.front, bump);
-            self.light(s, idx, p, n, base.truncate()) + emitted
+            self.light(s, (idx, shadow), (p, wp), n, base.truncate()) + emitted
         };
         premultiply(rgb.extend(base.w), m.alpha_mode)
     }
@@ -198,31 +218,42 @@ impl ShadeContext<'_> {
     /// triangle `idx`) with normal `n`, seen from the view's eye, under its lights and ambient,
     /// each light times the fraction of it its shadow maps let through.
     #[inline(always)]
-    fn light(&self, s: &Surface<'_>, idx: [usize; 3], p: Vec3, n: Vec3, albedo: Vec3) -> Vec3 {
+    fn light(
+        &self,
+        s: &Surface<'_>,
+        tri: ([usize; 3], &[Option<ShadowTri>]),
+        (p, wp): (Vec3, [f32; 3]),
+        n: Vec3,
+        albedo: Vec3,
+    ) -> Vec3 {
         let m = &s.material;
         let v = (self.eye - p).normalize_or(Vec3::Z);
         let params = SurfaceParams { albedo, specular: m.specular, shininess: m.shininess };
         if self.shadows.is_empty() {
             return blinn_phong(self.lights, self.ambient, &params, p, n, v);
         }
-        self.light_shadowed(s, idx, p, n, v, &params)
+        self.light_shadowed(s, tri, (p, wp), (n, v), &params)
     }
 
-    /// [`Self::light`] with shadows, out of line.
+    /// [`Self::light`] with shadows, out of line: a light whose map has set the triangle up
+    /// ([`ShadowTri`]) is looked up at the sample's position weights `wp`, a cube from the
+    /// sample's point and its triangle.
     #[inline(never)]
     fn light_shadowed(
         &self,
         s: &Surface<'_>,
-        idx: [usize; 3],
-        p: Vec3,
-        n: Vec3,
-        v: Vec3,
+        (idx, shadow): ([usize; 3], &[Option<ShadowTri>]),
+        (p, wp): (Vec3, [f32; 3]),
+        (n, v): (Vec3, Vec3),
         params: &SurfaceParams,
     ) -> Vec3 {
-        let pos = &s.mesh.positions;
-        let tri = idx.map(|i| s.model.transform_point3(pos[i]));
+        let tri = || idx.map(|i| s.model.transform_point3(s.mesh.positions[i]));
         let seen = |i: usize, l: Vec3| {
-            self.shadows.get(i).and_then(Option::as_ref).map_or(1.0, |sh| sh.visibility(p, tri, l))
+            let Some(Some(sh)) = self.shadows.get(i) else { return 1.0 };
+            match shadow.get(i) {
+                Some(Some(t)) => sh.visibility_at(t, wp, l),
+                _ => sh.visibility(p, tri(), l),
+            }
         };
         blinn_phong_with(self.lights, self.ambient, params, p, n, v, seen)
     }
