@@ -211,7 +211,9 @@ async fn json_answers_carry_every_output_with_depth_as_16_bit_png() {
     let doc: serde_json::Value = serde_json::from_slice(&b).unwrap();
     let keys: Vec<&String> = doc.as_object().unwrap().keys().collect();
     assert_eq!(keys, ["cube_faces", "depth", "final", "layers", "shadow_maps", "timings", "warnings"]);
-    assert_eq!(doc["shadow_maps"], serde_json::json!({}));
+    // The default scene's sun casts shadows: its map, 16-bit grey, checked below.
+    let shadow_names: Vec<&String> = doc["shadow_maps"].as_object().unwrap().keys().collect();
+    assert_eq!(shadow_names, ["light0"]);
     assert_eq!(doc["cube_faces"], serde_json::json!({}));
     assert_eq!(doc["warnings"], serde_json::json!([]));
     // The timings are the timings file's shape, for one frame.
@@ -220,7 +222,7 @@ async fn json_answers_carry_every_output_with_depth_as_16_bit_png() {
     for k in ["median_ms", "min_ms", "max_ms"] {
         assert!(t[k].as_f64().unwrap() > 0.0, "{k}");
     }
-    for pass in ["front", "back", "composite"] {
+    for pass in ["front", "back", "composite", "shadow:light0"] {
         assert!(t["passes_ms"][pass].is_number(), "{pass}: {t}");
     }
     assert_eq!((t["stats"]["width"].as_u64(), t["stats"]["height"].as_u64()), (Some(960), Some(540)));
@@ -250,6 +252,22 @@ async fn json_answers_carry_every_output_with_depth_as_16_bit_png() {
         assert!(drawn > 1000, "layer {} has {drawn} drawn pixels", layer.name);
     }
     assert_eq!(doc["depth"].as_object().unwrap().len(), frame.layers.len());
+    for map in &frame.shadow_maps {
+        let d = &doc["shadow_maps"][&map.name];
+        assert_eq!((d["width"].as_u64(), d["height"].as_u64()), (Some(2048), Some(2048)));
+        let image::DynamicImage::ImageLuma16(depth) =
+            image::load_from_memory(&unbase64(&d["png_base64"])).unwrap()
+        else {
+            panic!("a shadow map is not 16-bit grey")
+        };
+        let mut drawn = 0;
+        for (q, z) in depth.as_raw().iter().zip(&map.depth.depth) {
+            assert_eq!(*q, (z.clamp(0.0, 1.0) as f64 * 65535.0).round() as u16);
+            drawn += usize::from(*q < u16::MAX);
+        }
+        assert!(drawn > 10_000, "shadow map {} has {drawn} drawn texels", map.name);
+    }
+    assert_eq!(frame.shadow_maps.len(), 1);
 }
 
 #[tokio::test]
