@@ -48,6 +48,36 @@ async fn render_json_answers_a_png_with_server_timing() {
 }
 
 #[tokio::test]
+async fn a_point_light_s_six_shadow_passes_have_six_timing_names() {
+    // A light in the middle of a room (a box seen from inside, the camera's view wide enough
+    // to see every wall but the one behind it, which the light's +z face sees in part): every
+    // cube face sees something the camera sees.
+    let scene = r#"{ "image": { "width": 32, "height": 24 },
+        "camera": { "eye": [0, 0, 1.5], "target": [0, 0, -1], "up": [0, 1, 0], "fov_y": 120 },
+        "lights": [ { "point": { "position": [0.1, 0.2, 0], "shadow": { "size": 16 } } } ],
+        "materials": { "wall": { "cull": "none" } },
+        "objects": [ { "mesh": { "box": { "size": [4, 4, 4] } }, "material": "wall" } ] }"#;
+    let (s, h, b) = send(state(), post_json("/v1/render", scene)).await;
+    assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
+    let timing = h["server-timing"].to_str().unwrap();
+    let mut names: Vec<&str> =
+        timing.split(", ").filter_map(|m| m.split(';').next()).filter(|n| n.starts_with("shadow")).collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "shadow_light0_+x",
+            "shadow_light0_+y",
+            "shadow_light0_+z",
+            "shadow_light0_-x",
+            "shadow_light0_-y",
+            "shadow_light0_-z"
+        ],
+        "{timing}"
+    );
+}
+
+#[tokio::test]
 async fn the_default_scene_renders_over_http_like_the_command_line() {
     let scene = tessel_server::cli::DEFAULT_SCENE;
     let req = Request::post("/v1/render")

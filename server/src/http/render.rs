@@ -215,9 +215,7 @@ pub(super) async fn render(
     let mut warnings = warnings;
     warnings.extend(model_warnings);
     let timing = std::iter::once(format!("prepare;dur={prepare_ms:.3}"))
-        .chain(frame.passes.iter().map(|p| {
-            format!("{};dur={:.3}", p.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"), p.ms)
-        }))
+        .chain(frame.passes.iter().map(|p| format!("{};dur={:.3}", metric_name(&p.name), p.ms)))
         .collect::<Vec<_>>()
         .join(", ");
     let mut response = match want {
@@ -290,6 +288,13 @@ fn depth_doc(d: &DepthImage) -> Result<ImageDoc, Problem> {
         height: d.height,
         png_base64: base64::engine::general_purpose::STANDARD.encode(bytes),
     })
+}
+
+/// A pass name as a `Server-Timing` metric name: an HTTP token (RFC 9110's `tchar`s), every
+/// other character `_` (`shadow:light0:+x` is `shadow_light0_+x`, distinct from the `-x` face).
+fn metric_name(name: &str) -> String {
+    let tchar = |c: char| c.is_ascii_alphanumeric() || "!#$%&'*+-.^_`|~".contains(c);
+    name.chars().map(|c| if tchar(c) { c } else { '_' }).collect()
 }
 
 #[cfg(test)]
