@@ -2,7 +2,8 @@
 # Side-by-side benchmark against Mesa's llvmpipe (../shared/peers/llvmpipe.sh) in one run:
 # for each scene prefix (default: s4), the peer's median ms, Tessel's median ms (30 timed
 # frames after 5 warm-up ones, setup untimed, as SCENES.md prescribes) and the ratio; for S1
-# scenes also both images' PSNR against the exact reference (whole / near / mid / far, dB).
+# scenes also both images' PSNR against the exact reference (whole / near / mid / far, dB), for
+# S2 both images' misclassified ground pixels over the exact (ray-cast) shadow's.
 #   scripts/bench.sh [PREFIX...]
 # ROUNDS=N repeats the whole comparison N times, the two renderers taking turns, and ends with
 # each scene's median over the rounds and every round's ratio (this host's wall clock moves by
@@ -15,7 +16,7 @@ peers=${TESSEL_PEERS:-../shared/peers}
 target=${CARGO_TARGET_DIR:-target}
 prefixes=("$@")
 [ ${#prefixes[@]} -gt 0 ] || prefixes=(s4)
-cargo build --release -q -p tessel-server -p tessel-tests --bin tessel --bin s1_score
+cargo build --release -q -p tessel-server -p tessel-tests --bin tessel --bin s1_score --bin s2_score
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 rounds=${ROUNDS:-1}
@@ -38,6 +39,11 @@ for prefix in "${prefixes[@]}"; do
         theirs=$("$target/release/s1_score" "$variant" "$tmp/peer/gl_$name.png" | cut -d' ' -f2-)
         mine=$("$target/release/s1_score" "$variant" "$tmp/$name.png" | cut -d' ' -f2-)
         psnr="$theirs | $mine" ;;
+      s2_*)
+        # The ground's shadow against the ray-cast one: misclassified pixels / shadow pixels.
+        theirs=$("$target/release/s2_score" "$tmp/peer/gl_$name.png" | cut -d' ' -f4)
+        mine=$("$target/release/s2_score" "$tmp/$name.png" | cut -d' ' -f4)
+        psnr="shadow misclassified $theirs | $mine" ;;
     esac
     printf '%-22s %10.1f %10s %8s %9s  %s\n' "$name" "$median" "$ours" "$ratio" "$min_ratio" "$psnr"
     echo "$name $median $ours $peer_min $ours_min" >> "$tmp/rounds.txt"

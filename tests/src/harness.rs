@@ -254,6 +254,7 @@ pub fn drawable(o: Object, pointer: &str) -> Drawable {
         cull: o.cull,
         mirrored: false,
         pointer: pointer.to_owned(),
+        convex: false,
     }
 }
 

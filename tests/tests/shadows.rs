@@ -440,3 +440,26 @@ fn awkward_lights_give_finite_frames_and_bad_sizes_are_refused() {
 fn cases_inside() -> Value {
     json!({ "point": { "position": CENTRE.to_array(), "intensity": 20, "shadow": { "size": 256 } } })
 }
+
+#[test]
+fn a_shadow_that_can_fall_on_nothing_seen_has_no_pass() {
+    let passes = |doc: &Value| -> Vec<String> {
+        let bytes = serde_json::to_vec(doc).unwrap();
+        let frame = tessel_core::render_scene(&bytes, &Assets::new(), &Limits::default(), &Cancel::new())
+            .expect("render");
+        frame.passes.iter().map(|p| p.name.clone()).collect()
+    };
+    // The floating sphere over the plane: one shadow pass.
+    let doc = scene(512, 3, 45.0);
+    assert_eq!(passes(&doc), ["shadow:light0", "main", "composite"]);
+    // The plane alone (a plane cannot shadow itself): no caster, no pass.
+    let mut alone = doc.clone();
+    alone["objects"] = json!([doc["objects"][0]]);
+    assert_eq!(passes(&alone), ["main", "composite"]);
+    // The sphere out of sight behind the camera, the light overhead: its shadow falls out of
+    // sight too.
+    let mut away = doc.clone();
+    away["objects"][1]["transform"]["translate"] = json!([0, 1, 30]);
+    away["lights"][0]["directional"]["direction"] = json!([0, -1, 0]);
+    assert_eq!(passes(&away), ["main", "composite"]);
+}

@@ -59,6 +59,9 @@ pub struct Drawable {
     pub mirrored: bool,
     /// JSON pointer of the scene object it comes from.
     pub pointer: String,
+    /// Whether no part of it can shadow another part (a procedural plane, box or sphere not
+    /// displaced): its shadow maps then need not cover it for its own sake.
+    pub convex: bool,
 }
 
 /// One layer of the camera: a name and the drawables in it, in scene order.

@@ -155,6 +155,7 @@ pub(super) fn build(
                     warnings.push(w);
                 }
             };
+            let convex = obj.mesh.is_some() && (displacement.is_none() || mesh.uvs.is_empty());
             let mesh = match displacement {
                 Some(_) if mesh.uvs.is_empty() => {
                     unapplied("displacement map", 0);
@@ -189,7 +190,7 @@ pub(super) fn build(
                 });
             }
             let k = objects.len();
-            objects.push(drawable(mesh, model, material, cull, pointer.clone()));
+            objects.push(drawable(mesh, model, material, (cull, convex), pointer.clone()));
             match layers.iter_mut().find(|l| l.name == obj.layer) {
                 Some(l) => l.objects.push(k),
                 None => layers.push(LayerPlan { name: obj.layer.clone(), objects: vec![k] }),
@@ -274,7 +275,7 @@ fn drawable(
     mesh: Arc<Mesh>,
     model: Mat4,
     material: SurfaceMaterial,
-    cull: Cull,
+    (cull, convex): (Cull, bool),
     pointer: String,
 ) -> Drawable {
     let linear = Mat3::from_mat4(model);
@@ -292,5 +293,6 @@ fn drawable(
         cull,
         mirrored,
         pointer,
+        convex,
     }
 }

@@ -156,11 +156,6 @@ fn clipped_corners(b: &Aabb, clip: &DMat4) -> Vec<DVec3> {
     out
 }
 
-/// The receivers: the corners of each drawable's box clipped to the camera's frustum.
-fn receivers(boxes: &[Aabb], camera: &DMat4) -> Vec<DVec3> {
-    boxes.iter().flat_map(|b| clipped_corners(b, camera)).collect()
-}
-
 /// How many texels past a map's edge its filter may read.
 fn margin(pcf: u32) -> f64 {
     (pcf / 2 + 2) as f64
@@ -173,7 +168,10 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
         return Vec::new();
     }
     let boxes: Vec<Aabb> = objects.iter().map(world_box).collect();
-    let seen = receivers(&boxes, camera);
+    // What the camera sees of each drawable: its box clipped to the frustum (corners).
+    let seen_each: Vec<Vec<DVec3>> = boxes.iter().map(|b| clipped_corners(b, camera)).collect();
+    let seen: Vec<DVec3> = seen_each.iter().flatten().copied().collect();
+    let convex: Vec<bool> = objects.iter().map(|o| o.convex).collect();
     let mut plans = Vec::new();
     for (i, light) in scene.lights.iter().enumerate() {
         let Some(sh) = light.shadow() else { continue };
@@ -193,7 +191,10 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                     a.add(DVec3::from_array(b.max.map(f64::from)));
                     a.corners().to_vec()
                 });
-                let face = directional(dir, bounds.as_deref().unwrap_or(&seen), &boxes, sh.size, sh.pcf);
+                let face = match &bounds {
+                    Some(b) => directional(dir, b, &boxes, sh.size, sh.pcf),
+                    None => directional_fitted(dir, (&seen_each, &convex), &boxes, sh.size, sh.pcf),
+                };
                 ShadowPlan { light: i, name, params, cube: None, faces: vec![face.map(|m| (m, sh.size))] }
             }
             scene::Light::Spot(s) if s.cone_angle <= 60.0 => {
@@ -232,6 +233,47 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
 /// Some unit vector not parallel to `d`, for a view's up.
 fn up_for(d: DVec3) -> DVec3 {
     if d.y.abs() < 0.99 { DVec3::Y } else { DVec3::X }
+}
+
+/// The orthographic map of a light travelling along `dir` fitted to where a shadow can fall on
+/// what the camera sees: seen along the light, the overlap of each caster's box with each
+/// receiver's seen part that lies behind the caster's nearest point (a convex drawable, which
+/// cannot shadow itself, is not its own caster). `None` where no shadow can fall on anything
+/// seen.
+fn directional_fitted(
+    dir: DVec3,
+    (seen, convex): (&[Vec<DVec3>], &[bool]),
+    boxes: &[Aabb],
+    size: u32,
+    pcf: u32,
+) -> Option<DMat4> {
+    let view = camera::look_at(DVec3::ZERO, dir, up_for(dir))?;
+    let in_view = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let mut b = Aabb::empty();
+        pts.for_each(|p| b.add(view.transform_point3(p)));
+        b
+    };
+    let casters: Vec<Aabb> = boxes.iter().map(|b| in_view(&mut b.corners().into_iter())).collect();
+    let receivers: Vec<Aabb> = seen.iter().map(|s| in_view(&mut s.iter().copied())).collect();
+    // The region (in light view space) the map must cover.
+    let mut cover = Aabb::empty();
+    for (r, rb) in receivers.iter().enumerate().filter(|(_, b)| !b.is_empty()) {
+        for (c, cb) in casters.iter().enumerate().filter(|(_, b)| !b.is_empty()) {
+            // Light view space looks down −z: nearer the light is larger z.
+            if (c == r && convex[c]) || !cb.overlaps_xy(rb) || cb.max.z <= rb.min.z {
+                continue;
+            }
+            let lo = DVec3::new(cb.min.x.max(rb.min.x), cb.min.y.max(rb.min.y), rb.min.z);
+            let hi = DVec3::new(cb.max.x.min(rb.max.x), cb.max.y.min(rb.max.y), cb.max.z);
+            cover.add(lo);
+            cover.add(hi);
+        }
+    }
+    if cover.is_empty() {
+        return None;
+    }
+    let inverse = view.inverse();
+    directional(dir, &cover.corners().map(|p| inverse.transform_point3(p)), boxes, size, pcf)
 }
 
 /// The orthographic map of a light travelling along `dir` that covers the points `cover`
