@@ -11,6 +11,9 @@
 use std::path::Path;
 use std::process::ExitCode;
 
+/// The exact shadow of one image size.
+type Truth = ((u32, u32), Vec<Option<bool>>);
+
 fn main() -> ExitCode {
     let images: Vec<String> = std::env::args().skip(1).collect();
     if images.is_empty() || images.iter().any(|a| a == "-h" || a == "--help") {
@@ -18,7 +21,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let mut failed = false;
-    let mut truth: Option<((u32, u32), Vec<Option<bool>>)> = None;
+    let mut truth: Option<Truth> = None;
     for path in &images {
         let img = match image::open(path) {
             Ok(i) => i.to_rgb8(),
