@@ -1,9 +1,9 @@
 //! Compare: the editor's scene rendered twice, differing in one setting — the interpolation
 //! (perspective or affine), every scene material's texture filter (nearest, bilinear, trilinear,
-//! anisotropic), a height map as a bump map or as a displacement map (or neither), or one layer
-//! against the composite — shown with a swipe, side by side, or as their difference, with each
-//! render's timings. New axes (hard vs PCF shadows) are one more [`Axis`] variant and its
-//! [`Axis::apply`].
+//! anisotropic), a height map as a bump map or as a displacement map (or neither), every shadow's
+//! filter (hard, PCF widths, or no shadow), or one layer against the composite — shown with a
+//! swipe, side by side, or as their difference, with each render's timings. A new axis is one
+//! more [`Axis`] variant and its [`Axis::apply`].
 
 use eframe::egui::{self, Color32, ColorImage, Pos2, Rect, Sense};
 
@@ -21,6 +21,9 @@ pub enum Axis {
     /// Each scene material's height map as a `bump` map, as a `displacement` map, or neither
     /// (`flat`).
     Relief,
+    /// Every light's shadow filter: `hard` (pcf 1), `pcf2` (bilinear compare), `pcf3`, `pcf5`,
+    /// or `none` (the shadow removed).
+    Shadows,
     /// One layer alone (`composite` set to that layer) against the scene's composite.
     Layer,
 }
@@ -30,7 +33,7 @@ pub const RELIEF_MAX_EDGE_PX: f32 = 1.0;
 
 impl Axis {
     /// Every axis.
-    pub const ALL: [Axis; 4] = [Axis::Interpolation, Axis::Filter, Axis::Relief, Axis::Layer];
+    pub const ALL: [Axis; 5] = [Axis::Interpolation, Axis::Filter, Axis::Relief, Axis::Shadows, Axis::Layer];
 
     /// Its name in the UI.
     pub fn label(self) -> &'static str {
@@ -38,6 +41,7 @@ impl Axis {
             Axis::Interpolation => "Interpolation",
             Axis::Filter => "Texture filter",
             Axis::Relief => "Bump vs displacement",
+            Axis::Shadows => "Shadow filter",
             Axis::Layer => "Layer vs composite",
         }
     }
@@ -49,6 +53,7 @@ impl Axis {
             Axis::Interpolation => owned(&["perspective", "affine"]),
             Axis::Filter => owned(&["nearest", "bilinear", "trilinear", "anisotropic"]),
             Axis::Relief => owned(&["bump", "displacement", "flat"]),
+            Axis::Shadows => owned(&["hard", "pcf2", "pcf3", "pcf5", "none"]),
             Axis::Layer => {
                 let mut layers: Vec<String> = Vec::new();
                 for o in scene.get("objects").and_then(|o| o.as_array()).into_iter().flatten() {
@@ -69,6 +74,7 @@ impl Axis {
         match self {
             Axis::Filter => ("trilinear".into(), "anisotropic".into()),
             Axis::Relief => ("bump".into(), "displacement".into()),
+            Axis::Shadows => ("hard".into(), "pcf3".into()),
             _ => (c[0].clone(), c[c.len() - 1].clone()),
         }
     }
@@ -134,6 +140,36 @@ impl Axis {
                 }
                 if n == 0 {
                     return Err("no scene material has a height bump map or a displacement map".to_owned());
+                }
+            }
+            Axis::Shadows => {
+                let pcf = match value {
+                    "hard" => Some(1),
+                    "none" => None,
+                    v => Some(v.trim_start_matches("pcf").parse::<u32>().map_err(|_| format!("`{v}`?"))?),
+                };
+                let mut n = 0;
+                for light in obj.get_mut("lights").and_then(|l| l.as_array_mut()).into_iter().flatten() {
+                    // `{ "directional": { ..., "shadow": {...} } }`, or a point or spot light.
+                    for (_, l) in light.as_object_mut().into_iter().flatten() {
+                        let Some(l) = l.as_object_mut().filter(|l| l.contains_key("shadow")) else {
+                            continue;
+                        };
+                        n += 1;
+                        match pcf {
+                            Some(k) => {
+                                if let Some(sh) = l.get_mut("shadow").and_then(|s| s.as_object_mut()) {
+                                    sh.insert("pcf".into(), k.into());
+                                }
+                            }
+                            None => {
+                                l.remove("shadow");
+                            }
+                        }
+                    }
+                }
+                if n == 0 {
+                    return Err("no light casts shadows".to_owned());
                 }
             }
             Axis::Layer => {
@@ -582,6 +618,27 @@ mod tests {
         assert_eq!(f["materials"]["rind"], serde_json::json!({}));
         assert_eq!(f["materials"]["plain"], s["materials"]["plain"]);
         assert_eq!(Axis::Relief.defaults(&s), ("bump".into(), "displacement".into()));
+    }
+
+    #[test]
+    fn shadows_set_every_shadow_s_filter_or_remove_it() {
+        let s = serde_json::json!({ "lights": [
+            { "directional": { "direction": [0, -1, 0], "shadow": { "size": 512 } } },
+            { "point": { "position": [0, 2, 0] } },
+            { "spot": { "position": [0, 2, 0], "shadow": {} } }
+        ] });
+        let hard = Axis::Shadows.apply(&s, "hard").unwrap();
+        assert_eq!(hard["lights"][0]["directional"]["shadow"], serde_json::json!({ "size": 512, "pcf": 1 }));
+        assert_eq!(hard["lights"][1], s["lights"][1], "a light without a shadow keeps none");
+        assert_eq!(hard["lights"][2]["spot"]["shadow"]["pcf"], 1);
+        let five = Axis::Shadows.apply(&s, "pcf5").unwrap();
+        assert_eq!(five["lights"][2]["spot"]["shadow"]["pcf"], 5);
+        let none = Axis::Shadows.apply(&s, "none").unwrap();
+        assert!(none["lights"][0]["directional"].get("shadow").is_none());
+        assert!(none["lights"][2]["spot"].get("shadow").is_none());
+        assert!(Axis::Shadows.apply(&serde_json::json!({ "lights": [] }), "hard").is_err());
+        assert!(Axis::Shadows.apply(&s, "pcfx").is_err());
+        assert_eq!(Axis::Shadows.defaults(&s), ("hard".into(), "pcf3".into()));
     }
 
     #[test]
