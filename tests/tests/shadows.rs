@@ -66,18 +66,21 @@ fn hit_sphere(o: DVec3, d: DVec3) -> Option<f64> {
     (t > 1e-9).then_some(t)
 }
 
-/// Per pixel: `None` where the camera's ray misses the ground or meets the sphere first (or
-/// comes within a pixel of its outline), else whether the ground point is in the exact shadow.
-fn exact(elevation: f64) -> Vec<Option<bool>> {
+/// The camera's ray (unit) through window position `(x, y)` of the N × N image.
+fn camera_ray(x: f64, y: f64) -> DVec3 {
     let f = (DVec3::ZERO - EYE).normalize();
     let s = f.cross(DVec3::Y).normalize();
     let u = s.cross(f);
     let t = (FOV_Y.to_radians() / 2.0).tan();
+    let (nx, ny) = ((2.0 * x / N as f64 - 1.0) * t, (1.0 - 2.0 * y / N as f64) * t);
+    (f + s * nx + u * ny).normalize()
+}
+
+/// Per pixel: `None` where the camera's ray misses the ground or meets the sphere first (or
+/// comes within a pixel of its outline), else whether the ground point is in the exact shadow.
+fn exact(elevation: f64) -> Vec<Option<bool>> {
     let to_light = -light_direction(elevation);
-    let ray = |x: f64, y: f64| {
-        let (nx, ny) = ((2.0 * x / N as f64 - 1.0) * t, (1.0 - 2.0 * y / N as f64) * t);
-        (f + s * nx + u * ny).normalize()
-    };
+    let ray = camera_ray;
     let mut out = Vec::with_capacity((N * N) as usize);
     for j in 0..N {
         for i in 0..N {
@@ -121,11 +124,19 @@ fn misclassified(px: &[[f32; 4]], want: &[Option<bool>], elevation: f64) -> (f64
 fn a_floating_sphere_s_shadow_against_the_ray_cast_one() {
     let elevation = 55.0;
     let want = exact(elevation);
+    // The map over the whole ground (not fitted to the sphere's shadow alone), so that its
+    // texels are the size a scene's whole view would give them.
+    let whole = |size, pcf| {
+        let mut doc = scene(size, pcf, elevation);
+        doc["lights"][0]["directional"]["shadow"]["bounds"] =
+            json!({ "min": [-6, 0, -6], "max": [6, 2.5, 6] });
+        doc
+    };
     let mut at_2048 = Vec::new();
     let mut first_last = Vec::new();
     for size in [512, 1024, 2048, 4096] {
         for pcf in [1, 2, 3, 5] {
-            let (f, area) = misclassified(&render(&scene(size, pcf, elevation)), &want, elevation);
+            let (f, area) = misclassified(&render(&whole(size, pcf)), &want, elevation);
             eprintln!("map {size} pcf {pcf}: {:.4} of {area} shadow pixels misclassified", f);
             assert!(area > 2000, "the exact shadow covers {area} pixels");
             if size == 2048 {
@@ -136,10 +147,11 @@ fn a_floating_sphere_s_shadow_against_the_ray_cast_one() {
             }
         }
     }
-    assert!(first_last[1] < first_last[0] / 4.0, "a larger map is sharper: {first_last:?}");
-    // Measured at 2048: 0.0014 (pcf 1), 0.0009 (2), 0.0005 (3), 0.0009 (5) of 2220 pixels.
+    // The map's texel size counts (512: 25 pixels wrong, 4096: 6, at the sphere's facets).
+    assert!(first_last[1] < first_last[0] / 2.0, "a larger map is sharper: {first_last:?}");
+    // Measured at 2048: 0.0009 (pcf 1), 0.0018 (2), 0.0009 (3), 0.0009 (5) of 2220 pixels.
     for (pcf, f) in at_2048 {
-        let bound = if pcf == 1 { 0.003 } else { 0.002 };
+        let bound = 0.003;
         assert!(f < bound, "map 2048, pcf {pcf}: {f} of the shadow misclassified");
     }
 }
@@ -180,15 +192,8 @@ enum Exact {
 }
 
 fn exact_box(bx: Cuboid, elevation: f64) -> Vec<Option<Exact>> {
-    let f = (DVec3::ZERO - EYE).normalize();
-    let s = f.cross(DVec3::Y).normalize();
-    let u = s.cross(f);
-    let t = (FOV_Y.to_radians() / 2.0).tan();
     let to_light = -front_light(elevation);
-    let ray = |x: f64, y: f64| {
-        let (nx, ny) = ((2.0 * x / N as f64 - 1.0) * t, (1.0 - 2.0 * y / N as f64) * t);
-        (f + s * nx + u * ny).normalize()
-    };
+    let ray = camera_ray;
     let mut out = Vec::with_capacity((N * N) as usize);
     for j in 0..N {
         for i in 0..N {
@@ -424,6 +429,14 @@ fn awkward_lights_give_finite_frames_and_bad_sizes_are_refused() {
     let ground = exact(45.0);
     let lit = inside.iter().zip(&ground).filter(|(p, g)| g.is_some() && p[0] > 0.2 + 1e-4).count();
     assert_eq!(lit, 0, "a light inside a closed caster lights nothing outside it");
+    // Bounds on a point light would be ignored: refused by name.
+    let mut doc = with_light(json!({ "point": { "position": [0, 3, 0],
+        "shadow": { "bounds": { "min": [-1, -1, -1], "max": [1, 1, 1] } } } }));
+    doc["lights"][0]["point"]["intensity"] = json!(5);
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    let err = tessel_core::render_scene(&bytes, &Assets::new(), &Limits::default(), &Cancel::new())
+        .expect_err("refused");
+    assert!(err.to_string().contains("/lights/0/point/shadow/bounds"), "{err}");
     // Size 0 and over the limit: 422 with the pointer.
     for (size, what) in [(0, "size"), (8193, "size")] {
         let mut doc = scene(512, 3, 45.0);

@@ -277,7 +277,7 @@ pub struct Shadow {
     /// compare), k a box of k − 1 texels (so k × k texels) weighted by area.
     pub pcf: u32,
     /// The world-space box a directional light's map covers (as seen along the light); fitted
-    /// to what can cast a shadow on what the camera sees when absent. Ignored by point and
+    /// to where a shadow can fall on what the camera sees when absent. Refused on point and
     /// spot lights, whose maps follow from their position (and cone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bounds: Option<Bounds>,

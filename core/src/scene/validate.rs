@@ -152,7 +152,12 @@ impl Check<'_> {
             }
         }
         if let Some(shadow) = shadow {
-            self.shadow(&join(p, "shadow"), shadow);
+            let q = join(p, "shadow");
+            self.shadow(&q, shadow);
+            if shadow.bounds.is_some() && !matches!(light, Light::Directional(_)) {
+                let rule = "only a directional light's map takes `bounds` (a point or spot light's follows from where it is)";
+                self.scene(&join(&q, "bounds"), rule.into());
+            }
         }
     }
 

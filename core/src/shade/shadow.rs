@@ -240,16 +240,10 @@ impl Plane {
 }
 
 /// The filtered compare at window position `(x, y)` of `face`, the receiver's depth at a
-/// texel centre `(cx, cy)` being `z + a·(cx − x) + b·(cy − y)`: 1 lit, 0 in shadow.
+/// texel centre `(cx, cy)` being `z + a·(cx − x) + b·(cy − y)` (relative to the point, so that
+/// the steps stay small however far the point is from the map's corner): 1 lit, 0 in shadow.
 #[inline]
-fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, plane: (f32, f32, f32)) -> f32 {
-    compare(face, pcf, x, y, plane)
-}
-
-/// [`filter`]'s compares (the receiver's depth relative to the point, so that the steps stay
-/// small however far the point is from the map's corner).
-#[inline]
-fn compare(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, (z, a, b): (f32, f32, f32)) -> f32 {
+fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, (z, a, b): (f32, f32, f32)) -> f32 {
     let n = face.size as i64;
     let at = |i: i64, j: i64| z + a * (i as f32 + 0.5 - x) + b * (j as f32 + 0.5 - y);
     if pcf <= 1 {
