@@ -81,6 +81,14 @@ pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
 /// into rows of `dst` (`stride` pixels apart) from column `x0` (a pass that writes depth alone).
 pub fn depth(depth: &[f32], sw: u32, sh: u32, s: u32, dst: &mut [f32], stride: usize, x0: usize) {
     let (pw, ph, s, sw) = ((sw / s) as usize, (sh / s) as usize, s as usize, sw as usize);
+    if s == 1 {
+        // Every sample's depth is in [0, 1] (or the clear's 1), so the minimum with 1 is the
+        // sample itself: the rows as they are.
+        for py in 0..ph {
+            dst[py * stride + x0..][..pw].copy_from_slice(&depth[py * sw..][..pw]);
+        }
+        return;
+    }
     for py in 0..ph {
         for px in 0..pw {
             let mut d = 1.0f32;

@@ -126,8 +126,14 @@ pub fn render_view(
         .zip(scratch.iter_mut())
         .map(|((c, d), b)| (&mut b.tile, (c, d, &mut b.shade, &mut b.samples)))
         .collect();
-    let stats =
-        raster::rasterize(&draws, grid, tile, cancel, bands, |vis, (band_c, band_d, scratch, samples)| {
+    let stats = raster::rasterize(
+        &draws,
+        grid,
+        tile,
+        shaded,
+        cancel,
+        bands,
+        |vis, (band_c, band_d, scratch, samples)| {
             let x0 = (vis.rect.x0 / s) as usize;
             if !shaded {
                 resolve::depth(vis.depth, vis.rect.w, vis.rect.h, s, band_d, w, x0);
@@ -149,7 +155,8 @@ pub fn render_view(
             let depth = if target.depth { Some(&mut **band_d) } else { None };
             let dst = Dest { color: band_c, depth, stride: w, x0, over: target.over };
             box_filter(samples, vis.depth, vis.rect.w, vis.rect.h, s, dst);
-        });
+        },
+    );
     p.targets.give_bands(scratch);
     let stats = stats?;
     let (width, height) = (view.width, view.height);

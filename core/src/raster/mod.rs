@@ -115,7 +115,7 @@ pub struct VisTile<'a> {
     pub rect: TileRect,
     /// Window depth per sample (1 where empty).
     pub depth: &'a [f32],
-    /// Triangle id per sample ([`EMPTY`] where empty).
+    /// Triangle id per sample ([`EMPTY`] where empty); empty in a pass that keeps depth alone.
     pub ids: &'a [u32],
     /// No triangle reached the tile: every id is [`EMPTY`] and every depth 1.
     pub empty: bool,
@@ -155,11 +155,15 @@ pub fn band_count(vp: Viewport, tile: u32) -> usize {
 /// into (any contents: every tile resets what it uses).
 ///
 /// `tile` is the tile side in samples; `bands.len()` must be [`band_count`]. Checks `cancel`
-/// once per chunk of triangles and once per tile.
+/// once per chunk of triangles and once per tile. With `ids` false (a pass that keeps depth
+/// alone) the tiles' ids are neither kept nor written: [`VisTile::ids`] is empty, the depths
+/// the same.
+#[allow(clippy::too_many_arguments)]
 pub fn rasterize<B, F>(
     draws: &[Draw<'_>],
     vp: Viewport,
     tile: u32,
+    ids_too: bool,
     cancel: &Cancel,
     bands: Vec<(&mut TileMemory, B)>,
     per_tile: F,
@@ -190,7 +194,9 @@ where
         let side = tile.clamp(1, 1024) as usize;
         let TileMemory { depth, ids } = memory;
         depth.resize(side * side, 1.0);
-        ids.resize(side * side, EMPTY);
+        if ids_too {
+            ids.resize(side * side, EMPTY);
+        }
         for tx in 0..tiles_x {
             if cancel.reason().is_some() {
                 return;
@@ -199,13 +205,18 @@ where
             let rect = rects[t];
             let n = (rect.w * rect.h) as usize;
             depth[..n].fill(1.0);
-            ids[..n].fill(EMPTY);
+            let ids = if ids_too { &mut ids[..n] } else { &mut [][..] };
+            ids.fill(EMPTY);
             let mut empty = true;
             bins.replay(t, |tri| {
                 empty = false;
-                tile::raster(tri, rect, &mut depth[..n], &mut ids[..n]);
+                if ids_too {
+                    tile::raster(tri, rect, &mut depth[..n], ids);
+                } else {
+                    tile::raster_depth(tri, rect, &mut depth[..n]);
+                }
             });
-            per_tile(&VisTile { rect, depth: &depth[..n], ids: &ids[..n], empty }, &mut band);
+            per_tile(&VisTile { rect, depth: &depth[..n], ids, empty }, &mut band);
         }
     });
     cancel.check()?;

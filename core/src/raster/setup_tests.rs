@@ -375,14 +375,16 @@ fn check_raster(r: &mut Rng, t: &Tri, rect: TileRect) {
     let n = (rect.w * rect.h) as usize;
     let depth: Vec<f32> = (0..n).map(|_| r.range(0, 1 << 12) as f32 / (1 << 12) as f32).collect();
     let ids: Vec<u32> = (0..n as u32).map(|k| k + 1_000_000).collect();
-    let (mut d1, mut i1, mut d2, mut i2) = (depth.clone(), ids.clone(), depth, ids);
+    let (mut d1, mut i1, mut d2, mut i2) = (depth.clone(), ids.clone(), depth.clone(), ids);
+    let mut d3 = depth.clone();
     tile::raster(t, rect, &mut d1, &mut i1);
     orig_raster(t, rect, &mut d2, &mut i2);
+    // The depth-only pass's raster: the same depths.
+    tile::raster_depth(t, rect, &mut d3);
     assert_eq!(i1, i2, "{t:?} in {rect:?}");
-    assert_eq!(
-        d1.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-        d2.iter().map(|d| d.to_bits()).collect::<Vec<_>>()
-    );
+    let bits = |d: &[f32]| d.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&d1), bits(&d2));
+    assert_eq!(bits(&d3), bits(&d2), "depth alone: {t:?} in {rect:?}");
 }
 
 fn tiles(vp: Viewport, side: u32) -> Vec<TileRect> {

@@ -184,6 +184,91 @@ pub fn raster(t: &Tri, rect: TileRect, depth: &mut [f32], ids: &mut [u32]) {
     }
 }
 
+/// [`raster`] for a pass that keeps depth alone: the same depths, no ids.
+#[inline]
+pub fn raster_depth(t: &Tri, rect: TileRect, depth: &mut [f32]) {
+    let w = rect.w as usize;
+    match t.shape {
+        Shape::Small(s) => {
+            // `raster_small`'s depths, without its ids.
+            let (x0, y0) = (s.x0 as u32, s.y0 as u32);
+            let mut m = in_tile(s, rect);
+            let xs = x0.max(rect.x0);
+            let dxs = s.dx0 as i64 + (xs - x0) as i64 * ONE;
+            let sc = 1.0 / ONE as f32;
+            let zx = t.z + t.dzdx * (dxs as f32 * sc);
+            let cx = (xs - x0) as i32;
+            let base = (y0 as isize - rect.y0 as isize) * w as isize + (x0 as isize - rect.x0 as isize);
+            while m != 0 {
+                let b = m.trailing_zeros();
+                m &= m - 1;
+                let (r, c) = (b >> 3, b & 7);
+                let zrow = zx + t.dzdy * ((s.dy0 as i64 + r as i64 * ONE) as f32 * sc);
+                let z = (zrow + t.dzdx * (c as i32 - cx) as f32).clamp(0.0, 1.0);
+                let at = (base + r as isize * w as isize + c as isize) as usize;
+                if z < depth[at] {
+                    depth[at] = z;
+                }
+            }
+        }
+        Shape::Big { x, y } => {
+            #[cfg(target_arch = "x86_64")]
+            let avx2 = crate::cpu::avx2();
+            spans_big(t, x, y, rect, |j, x0, a, b, zrow| {
+                let row = (j - rect.y0) as usize * w;
+                let (a, b, k0) =
+                    (row + (a - rect.x0) as usize, row + (b - rect.x0) as usize, (a - x0) as i32);
+                let depth = &mut depth[a..=b];
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU has AVX2 (checked at run time).
+                    unsafe { span_depth_avx2(t, zrow, k0, depth) };
+                    return;
+                }
+                span_depth(t, zrow, k0, depth);
+            })
+        }
+    }
+}
+
+/// [`span`] without ids.
+#[inline(always)]
+fn span_depth(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32]) {
+    for (k, d) in depth.iter_mut().enumerate() {
+        let z = (zrow + t.dzdx * (k0 + k as i32) as f32).clamp(0.0, 1.0);
+        *d = if z < *d { z } else { *d };
+    }
+}
+
+/// [`span_depth`] eight samples at a time, as [`span_avx2`] computes its depths.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn span_depth_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let n = depth.len();
+    let full = n / 8 * 8;
+    let (zr, dz) = (_mm256_set1_ps(zrow), _mm256_set1_ps(t.dzdx));
+    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+    let mut col = _mm256_add_epi32(_mm256_set1_epi32(k0), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    let eight = _mm256_set1_epi32(8);
+    let dp = depth.as_mut_ptr();
+    for i in (0..full).step_by(8) {
+        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
+        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
+        col = _mm256_add_epi32(col, eight);
+        // SAFETY: `i + 8 ≤ full ≤ n`.
+        unsafe {
+            let d = _mm256_loadu_ps(dp.add(i));
+            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
+            _mm256_storeu_ps(dp.add(i), _mm256_blendv_ps(d, z, nearer));
+        }
+    }
+    span_depth(t, zrow, k0 + full as i32, &mut depth[full..]);
+}
+
 /// The depth test along one span of a big triangle: sample `k` of `depth` and `ids` is column
 /// `k0 + k` of the triangle's box, at depth `zrow + dzdx·(k0 + k)` clamped to [0, 1].
 #[inline(always)]

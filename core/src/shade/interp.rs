@@ -274,6 +274,90 @@ impl TriSetup {
         }
     }
 
+    /// [`TriSetup::weights`] for `mode` at the eight NDC points `(x[k], y)` (lanes 0–3 of `x`
+    /// in `x[0]`, 4–7 in `x[1]`): weight `i` of lane `k` is lane `k` of the `i`-th vector.
+    /// Perspective weights with the operations of [`TriSetup::perspective`] in the same order,
+    /// lane by lane (so the same bits); affine ones point by point.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn weights_avx2(
+        &self,
+        mode: Mode,
+        x: [std::arch::x86_64::__m256d; 2],
+        y: f64,
+    ) -> [std::arch::x86_64::__m256; 3] {
+        use super::simd::{finite, load, select};
+        use std::arch::x86_64::*;
+        let f32s = |v: [__m256d; 2]| _mm256_set_m128(_mm256_cvtpd_ps(v[1]), _mm256_cvtpd_ps(v[0]));
+        match (mode, &self.kind) {
+            (Mode::Flat, _) => [_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_set1_ps(1.0)],
+            (Mode::Perspective, &Kind::Small { p0, e1, e2, inv_area, q }) => {
+                let dy = (y - p0[1]) as f32;
+                let p0x = _mm256_set1_pd(p0[0]);
+                let dx = f32s([_mm256_sub_pd(x[0], p0x), _mm256_sub_pd(x[1], p0x)]);
+                let ia = _mm256_set1_ps(inv_area);
+                // `l1 = (dx·e2y − dy·e2x)·ia`, `l2 = (e1x·dy − e1y·dx)·ia`, `l0 = 1 − l1 − l2`.
+                let l1 = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_mul_ps(dx, _mm256_set1_ps(e2[1])), _mm256_set1_ps(dy * e2[0])),
+                    ia,
+                );
+                let l2 = _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(e1[0] * dy), _mm256_mul_ps(_mm256_set1_ps(e1[1]), dx)),
+                    ia,
+                );
+                let l0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0), l1), l2);
+                let b = [
+                    _mm256_mul_ps(l0, _mm256_set1_ps(q[0])),
+                    _mm256_mul_ps(l1, _mm256_set1_ps(q[1])),
+                    _mm256_mul_ps(l2, _mm256_set1_ps(q[2])),
+                ];
+                let r = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_add_ps(_mm256_add_ps(b[0], b[1]), b[2]));
+                let ok = finite(r);
+                [
+                    select(ok, _mm256_mul_ps(b[0], r), l0),
+                    select(ok, _mm256_mul_ps(b[1], r), l1),
+                    select(ok, _mm256_mul_ps(b[2], r), l2),
+                ]
+            }
+            (Mode::Perspective, Kind::General(g)) => {
+                let rows = g.rows;
+                // Per row, `r.x·x + (r.y·y + r.z·1)` where the constant part is the same for
+                // every lane: `rows[i].dot((x, y, 1))`, as `DVec3::dot` orders it.
+                let (rx, ry, rz) = (rows.map(|r| r.x), rows.map(|r| r.y * y), rows.map(|r| r.z * 1.0));
+                let third = _mm256_set1_pd((1.0f32 / 3.0) as f64);
+                let half = |x: __m256d| {
+                    let dot = |i: usize| {
+                        let b = _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(rx[i]), x), _mm256_set1_pd(ry[i]));
+                        _mm256_add_pd(b, _mm256_set1_pd(rz[i]))
+                    };
+                    let (b0, b1, b2) = (dot(0), dot(1), dot(2));
+                    let s = _mm256_add_pd(_mm256_add_pd(b0, b1), b2);
+                    let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), s);
+                    let ok = _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_NEQ_UQ>(s, _mm256_setzero_pd()),
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(abs, _mm256_set1_pd(f64::INFINITY)),
+                    );
+                    let r = _mm256_div_pd(_mm256_set1_pd(1.0), s);
+                    let w = |b: __m256d| _mm256_blendv_pd(third, _mm256_mul_pd(b, r), ok);
+                    (w(b0), w(b1), w(b2))
+                };
+                let (lo, hi) = (half(x[0]), half(x[1]));
+                [f32s([lo.0, hi.0]), f32s([lo.1, hi.1]), f32s([lo.2, hi.2])]
+            }
+            (Mode::Affine, _) => {
+                let mut xs = [0.0f64; 8];
+                // SAFETY: four doubles each into an array of eight.
+                unsafe {
+                    _mm256_storeu_pd(xs.as_mut_ptr(), x[0]);
+                    _mm256_storeu_pd(xs.as_mut_ptr().add(4), x[1]);
+                }
+                let w = xs.map(|x| self.affine(x, y));
+                [0, 1, 2].map(|i| load(&std::array::from_fn(|k| w[k][i])))
+            }
+        }
+    }
+
     /// [`TriSetup::weights`] along the row of samples at NDC height `y`, for samples of a run
     /// (see [`RowWeights`]).
     #[inline(always)]

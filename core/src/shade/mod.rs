@@ -17,6 +17,8 @@ pub mod maps;
 pub mod program;
 pub mod project;
 pub mod shadow;
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod simd;
 
 pub use bump::{BumpKind, BumpMap};
 pub use maps::Maps;
@@ -510,6 +512,10 @@ impl<'a> ShadeContext<'a> {
                     }
                     Program::General => {
                         self.general_span(&s, plane, dst);
+                        false
+                    }
+                    Program::Lit => {
+                        self.lit_span(&s, dst);
                         false
                     }
                     // A map read in one batch (the row's, or the run's own); where the batch

@@ -143,6 +143,93 @@ impl LightShadow<'_> {
         filter(&face, self.params.pcf, x, y, (z, a, b))
     }
 
+    /// [`LightShadow::visibility_at`] at eight points of the triangle, of position weights
+    /// `w` (lane `k` of `w[i]` the point's weight `i`), lane by lane the same operations, so the
+    /// same bits: the window positions and, for the nearest texel, the compare as vectors; a
+    /// wider filter, or a spot light's bias per point, point by point.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn visibility_avx2(
+        &self,
+        t: &ShadowTri,
+        w: &[std::arch::x86_64::__m256; 3],
+        l: Vec3,
+    ) -> std::arch::x86_64::__m256 {
+        use super::simd::{finite, lanes, load, select};
+        use std::arch::x86_64::*;
+        let Some(face) = self.faces.first().copied().flatten() else { return _mm256_set1_ps(1.0) };
+        if t.normal.is_some() {
+            let w = w.map(|v| lanes(v));
+            return load(&std::array::from_fn(|k| self.visibility_at(t, [w[0][k], w[1][k], w[2][k]], l)));
+        }
+        // The clip coordinates `clip[0]·w0 + clip[1]·w1 + clip[2]·w2` (as `Vec4` orders
+        // them), then the window position, as `window_of`.
+        let c = t.clip;
+        let at = |i: usize| {
+            let ab = _mm256_add_ps(
+                _mm256_mul_ps(_mm256_set1_ps(c[0][i]), w[0]),
+                _mm256_mul_ps(_mm256_set1_ps(c[1][i]), w[1]),
+            );
+            _mm256_add_ps(ab, _mm256_mul_ps(_mm256_set1_ps(c[2][i]), w[2]))
+        };
+        let cw = at(3);
+        let (half, s) = (_mm256_set1_ps(0.5), _mm256_set1_ps(face.size as f32));
+        let x = _mm256_mul_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_div_ps(at(0), cw), half), half), s);
+        let y = _mm256_mul_ps(_mm256_sub_ps(half, _mm256_mul_ps(_mm256_div_ps(at(1), cw), half)), s);
+        let z = _mm256_add_ps(_mm256_mul_ps(_mm256_div_ps(at(2), cw), half), half);
+        let valid = _mm256_and_ps(
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(cw, _mm256_setzero_ps()), finite(x)),
+            _mm256_and_ps(finite(y), finite(z)),
+        );
+        let (a, b) = t.gradient.unwrap_or((0.0, 0.0));
+        let one = _mm256_set1_ps(1.0);
+        let n = face.size as usize;
+        if self.params.pcf > 1 || face.depth.len() < n * n {
+            let (x, y, z, valid) = (lanes(x), lanes(y), lanes(z), _mm256_movemask_ps(valid));
+            return load(&std::array::from_fn(|k| {
+                if valid >> k & 1 == 1 {
+                    filter(&face, self.params.pcf, x[k], y[k], (z[k], a, b))
+                } else {
+                    1.0
+                }
+            }));
+        }
+        // `filter`'s nearest texel: in the map where `floor` is in [0, n), and then it is the
+        // texel's index, exactly, as an `f32`.
+        let (fx, fy) = (_mm256_floor_ps(x), _mm256_floor_ps(y));
+        let (zero, size) = (_mm256_setzero_ps(), _mm256_set1_ps(face.size as f32));
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(
+                valid,
+                _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(fx, zero), _mm256_cmp_ps::<_CMP_GE_OQ>(fy, zero)),
+            ),
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(fx, size), _mm256_cmp_ps::<_CMP_LT_OQ>(fy, size)),
+        );
+        if _mm256_movemask_ps(inside) == 0 {
+            return one;
+        }
+        // `z + a·(i + ½ − x) + b·(j + ½ − y)`.
+        let zr = _mm256_add_ps(
+            _mm256_add_ps(z, _mm256_mul_ps(_mm256_set1_ps(a), _mm256_sub_ps(_mm256_add_ps(fx, half), x))),
+            _mm256_mul_ps(_mm256_set1_ps(b), _mm256_sub_ps(_mm256_add_ps(fy, half), y)),
+        );
+        let fx = _mm256_and_ps(fx, inside);
+        let fy = _mm256_and_ps(fy, inside);
+        let index = _mm256_add_epi32(
+            _mm256_mullo_epi32(_mm256_cvttps_epi32(fy), _mm256_set1_epi32(face.size as i32)),
+            _mm256_cvttps_epi32(fx),
+        );
+        // SAFETY: the lanes gathered are inside the map (`j·n + i < n² ≤ depth.len()`); the
+        // others read nothing.
+        let d = unsafe { _mm256_mask_i32gather_ps::<4>(one, face.depth.as_ptr(), index, inside) };
+        let lit = _mm256_or_ps(
+            _mm256_cmp_ps::<_CMP_LE_OQ>(zr, d),
+            _mm256_xor_ps(inside, _mm256_castsi256_ps(_mm256_set1_epi32(-1))),
+        );
+        select(lit, one, zero)
+    }
+
     /// The bias's offset of a receiver with face normal `n` (unit, either side), `l` towards
     /// the light, `t` the world size of a texel there.
     #[inline]

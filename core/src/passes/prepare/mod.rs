@@ -172,7 +172,7 @@ impl Prepared {
                     samples_per_axis: 1,
                     mode: crate::shade::interp::Mode::Perspective,
                     culling: super::view::FaceCulling::AsDrawn,
-                    objects: (0..self.objects.len()).collect(),
+                    objects: self.shadows[i].casters.clone(),
                     writes: super::view::Writes::ShadowDepth,
                 };
                 (self.shadows[i].face_name(k), view)

@@ -38,6 +38,9 @@ pub struct ShadowPlan {
     pub cube: Option<Vec3>,
     /// Each map's world → clip matrix and side, or `None` for a face that sees nothing visible.
     pub faces: Vec<Option<(DMat4, u32)>>,
+    /// The drawables its maps draw (indices, ascending): those that can shadow something
+    /// seen ([`casters`]).
+    pub casters: Vec<usize>,
 }
 
 impl ShadowPlan {
@@ -195,7 +198,14 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                     Some(b) => directional(dir, b, &boxes, sh.size, sh.pcf),
                     None => directional_fitted(dir, (&seen_each, &convex), &boxes, sh.size, sh.pcf),
                 };
-                ShadowPlan { light: i, name, params, cube: None, faces: vec![face.map(|m| (m, sh.size))] }
+                ShadowPlan {
+                    light: i,
+                    name,
+                    params,
+                    cube: None,
+                    faces: vec![face.map(|m| (m, sh.size))],
+                    casters: Vec::new(),
+                }
             }
             scene::Light::Spot(s) if s.cone_angle <= 60.0 => {
                 let pos = DVec3::from_array(s.position.map(f64::from));
@@ -205,7 +215,7 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let t = half.tan() * (1.0 + 2.0 * margin(sh.pcf) / sh.size as f64);
                 let face =
                     perspective(pos, axis, t, &seen, nearest_surface(pos, objects)).map(|m| (m, sh.size));
-                ShadowPlan { light: i, name, params, cube: None, faces: vec![face] }
+                ShadowPlan { light: i, name, params, cube: None, faces: vec![face], casters: Vec::new() }
             }
             scene::Light::Spot(s) => {
                 let pos = DVec3::from_array(s.position.map(f64::from));
@@ -215,19 +225,97 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let reach = (s.cone_angle as f64).to_radians() + 2f64.sqrt().atan();
                 let near = nearest_surface(pos, objects);
                 let faces = cube(pos, sh.size, sh.pcf, &seen, near, |a| a.dot(axis).acos() < reach);
-                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
+                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces, casters: Vec::new() }
             }
             scene::Light::Point(p) => {
                 let pos = DVec3::from_array(p.position.map(f64::from));
                 let faces = cube(pos, sh.size, sh.pcf, &seen, nearest_surface(pos, objects), |_| true);
-                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces }
+                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces, casters: Vec::new() }
             }
         };
-        if plan.faces.iter().any(Option::is_some) {
+        let mut plan = plan;
+        plan.casters = casters(light, &boxes, (&seen_each, &convex));
+        if plan.faces.iter().any(Option::is_some) && !plan.casters.is_empty() {
             plans.push(plan);
         }
     }
     plans
+}
+
+/// The drawables that can shadow what the camera sees of another, or of themselves where they
+/// are not convex, under `light` (indices into `boxes`, ascending): the only ones its maps
+/// draw. A shadow falls where the caster's box swept away from the light (along a directional
+/// light, away from a point or spot light's position) meets a receiver's seen box; a caster
+/// whose sweep only touches a receiver, as a ground plane under what rests on it, shadows none
+/// of it.
+fn casters(light: &scene::Light, boxes: &[Aabb], (seen, convex): (&[Vec<DVec3>], &[bool])) -> Vec<usize> {
+    let receivers: Vec<(usize, Aabb)> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.is_empty())
+        .map(|(r, s)| {
+            let mut b = Aabb::empty();
+            s.iter().for_each(|&p| b.add(p));
+            (r, b)
+        })
+        .collect();
+    let shadows = |c: &Aabb, r: &Aabb| match light {
+        scene::Light::Directional(d) => swept_meets(c, r, DVec3::from_array(d.direction.map(f64::from))),
+        scene::Light::Point(p) => from_point_meets(c, r, DVec3::from_array(p.position.map(f64::from))),
+        scene::Light::Spot(s) => from_point_meets(c, r, DVec3::from_array(s.position.map(f64::from))),
+    };
+    (0..boxes.len())
+        .filter(|&c| !boxes[c].is_empty())
+        .filter(|&c| receivers.iter().any(|(r, rb)| !(*r == c && convex[c]) && shadows(&boxes[c], rb)))
+        .collect()
+}
+
+/// Whether two intervals overlap by more than `eps` (touching is not meeting).
+fn overlap(a: (f64, f64), b: (f64, f64), eps: f64) -> bool {
+    a.0 < b.1 - eps && b.0 < a.1 - eps
+}
+
+/// A tolerance for boxes `a` and `b`: a billionth of their size (and of their distance from the
+/// origin), so that rounding in their corners never makes two boxes that touch overlap.
+fn tolerance(a: &Aabb, b: &Aabb) -> f64 {
+    let scale = [a.min, a.max, b.min, b.max].iter().map(|p| p.abs().max_element()).fold(1.0, f64::max);
+    1e-9 * scale
+}
+
+/// Whether box `c` swept along `dir` (to infinity) overlaps box `r`: no separating axis among
+/// the boxes' faces and their edges crossed with `dir` (the sweep's other faces), which for
+/// two convex polytopes is exact.
+fn swept_meets(c: &Aabb, r: &Aabb, dir: DVec3) -> bool {
+    let eps = tolerance(c, r);
+    let axes = [DVec3::X, DVec3::Y, DVec3::Z, DVec3::X.cross(dir), DVec3::Y.cross(dir), DVec3::Z.cross(dir)];
+    axes.iter().filter(|a| a.length_squared() > 1e-12).all(|&a| {
+        let project = |b: &Aabb| {
+            let d = b.corners().map(|p| p.dot(a));
+            (
+                d.iter().copied().fold(f64::INFINITY, f64::min),
+                d.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        let (mut lo, mut hi) = project(c);
+        let along = a.dot(dir);
+        if along > 1e-12 {
+            hi = f64::INFINITY;
+        } else if along < -1e-12 {
+            lo = f64::NEG_INFINITY;
+        }
+        overlap((lo, hi), project(r), eps)
+    })
+}
+
+/// Whether box `c` can shadow a point of box `r` from a light at `pos`: a segment from the
+/// light to the receiver can meet the caster only where the caster's box overlaps the box
+/// around the receiver and the light (a conservative test: a plane of the world's axes that
+/// separates them separates every such segment from the caster).
+fn from_point_meets(c: &Aabb, r: &Aabb, pos: DVec3) -> bool {
+    let mut hull = *r;
+    hull.add(pos);
+    let eps = tolerance(c, &hull);
+    (0..3).all(|k| overlap((c.min[k], c.max[k]), (hull.min[k], hull.max[k]), eps))
 }
 
 /// Some unit vector not parallel to `d`, for a view's up.

@@ -11,6 +11,8 @@
 //!   colour, light, alpha) by [`general`]'s last stage.
 //! * [`bumped`] — lit with a bump map and no other map: the run's bump texels in one batch,
 //!   each sample finished with its normal bumped.
+//! * [`lit`] — lit, no map: vertex colour, light and shadows, emission, alpha, eight samples
+//!   at a time; the same bits as [`general`]'s last stage.
 //! * [`general`] — anything, sample by sample: weights, every map, vertex colour, light,
 //!   emission, alpha. Every other kernel falls back to it where its shortcut does not hold
 //!   (affine or flat interpolation, a run of one sample, a plane's horizon in the run).
@@ -21,6 +23,7 @@
 
 pub mod bumped;
 pub mod general;
+pub mod lit;
 pub mod textured;
 pub mod unlit_textured;
 pub mod vertex_colour;
@@ -39,6 +42,8 @@ pub enum Program {
     Textured,
     /// Lit, a bump map, no colour or emission map.
     Bumped,
+    /// Lit, no map.
+    Lit,
     /// Anything else.
     #[default]
     General,
@@ -62,6 +67,7 @@ impl Program {
             // An emission map needs its own lookup per sample: the general program.
             (Some(_), None) if m.unlit && !colours => Program::UnlitTextured,
             (Some(_), None) => Program::Textured,
+            (None, None) if !m.unlit && m.maps.bump.is_none() => Program::Lit,
             _ => Program::General,
         }
     }
