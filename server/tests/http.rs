@@ -50,13 +50,15 @@ async fn render_json_answers_a_png_with_server_timing() {
 #[tokio::test]
 async fn a_point_light_s_six_shadow_passes_have_six_timing_names() {
     // A light in the middle of a room (a box seen from inside, the camera's view wide enough
-    // to see every wall but the one behind it, which the light's +z face sees in part): every
-    // cube face sees something the camera sees.
+    // to see every wall but the one behind it, which the light's +z face sees in part) with a
+    // crate in it (the room alone, convex, casts no shadow on itself): every cube face sees
+    // something the camera sees.
     let scene = r#"{ "image": { "width": 32, "height": 24 },
         "camera": { "eye": [0, 0, 1.5], "target": [0, 0, -1], "up": [0, 1, 0], "fov_y": 120 },
         "lights": [ { "point": { "position": [0.1, 0.2, 0], "shadow": { "size": 16 } } } ],
         "materials": { "wall": { "cull": "none" } },
-        "objects": [ { "mesh": { "box": { "size": [4, 4, 4] } }, "material": "wall" } ] }"#;
+        "objects": [ { "mesh": { "box": { "size": [4, 4, 4] } }, "material": "wall" },
+                     { "mesh": { "box": { "size": [0.3, 0.3, 0.3] } }, "transform": { "translate": [0.6, -0.5, -0.4] } } ] }"#;
     let (s, h, b) = send(state(), post_json("/v1/render", scene)).await;
     assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&b));
     let timing = h["server-timing"].to_str().unwrap();

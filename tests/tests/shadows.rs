@@ -476,3 +476,37 @@ fn a_shadow_that_can_fall_on_nothing_seen_has_no_pass() {
     away["lights"][0]["directional"]["direction"] = json!([0, -1, 0]);
     assert_eq!(passes(&away), ["main", "composite"]);
 }
+
+/// The drawables the first light's map draws, for a scene.
+fn casters(doc: &Value) -> Vec<usize> {
+    let bytes = serde_json::to_vec(doc).unwrap();
+    let limits = Limits::default();
+    let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
+    let p = tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap();
+    p.shadows.first().map(|s| s.casters.clone()).unwrap_or_default()
+}
+
+#[test]
+fn a_map_draws_only_what_can_shadow_something_seen() {
+    // The sphere over the plane: the sphere shadows the plane; the plane, under everything,
+    // shadows nothing (its box swept away from the light meets the sphere's nowhere).
+    let doc = scene(512, 3, 45.0);
+    assert_eq!(casters(&doc), [1]);
+    // The light from below the plane: now the plane shadows the sphere, and the sphere's
+    // shadow goes up, away from the plane.
+    let mut below = doc.clone();
+    below["lights"][0]["directional"]["direction"] = json!([0.3, 1, 0.2]);
+    assert_eq!(casters(&below), [0]);
+    // A point light over the sphere: the sphere shadows the plane; the plane nothing.
+    let mut point = doc.clone();
+    point["lights"] =
+        json!([{ "point": { "position": [0, 4, 0], "intensity": 20, "shadow": { "size": 256 } } }]);
+    assert_eq!(casters(&point), [1]);
+    // A crate resting on the plane beside the sphere, touching it only at its base: the
+    // plane still shadows nothing; the crate and the sphere each shadow the plane.
+    let mut crate_ = doc.clone();
+    crate_["objects"].as_array_mut().unwrap().push(json!({
+        "mesh": { "box": { "size": [0.5, 0.5, 0.5] } }, "transform": { "translate": [1.5, 0.25, 0] }
+    }));
+    assert_eq!(casters(&crate_), [1, 2]);
+}

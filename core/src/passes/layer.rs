@@ -40,8 +40,21 @@ pub enum ViewImage {
     /// Depth as a one-level map ([`Writes::DepthMap`]).
     Map(Box<Texture>),
     /// Depth alone, a float a texel ([`Writes::ShadowDepth`]).
-    Shadow(DepthImage),
+    Shadow(ShadowDepth),
 }
+
+/// A shadow pass's depth map, and which of its tiles anything was drawn into.
+#[derive(Debug)]
+pub struct ShadowDepth {
+    /// The depths (1 where nothing was drawn).
+    pub image: DepthImage,
+    /// Per tile of [`SHADOW_TILE`]² texels, row by row, 1 where a triangle reached it; a tile
+    /// of 0 holds nothing but 1s ([`crate::shade::shadow::ShadowFace`] reads none of it).
+    pub drawn: Vec<u32>,
+}
+
+/// The tile side of a shadow pass, in texels ([`ShadowDepth::drawn`]).
+pub const SHADOW_TILE: u32 = TILE_SAMPLES;
 
 /// Renders `view`'s objects, sampling `maps`, each light shadowed by its maps in `shadows`
 /// (indexed by light; empty when no light casts shadows).
@@ -120,11 +133,21 @@ pub fn render_view(
         (0..band_count).map(|_| <&mut [[f32; 4]]>::default()).collect()
     };
     let mut scratch = p.targets.bands(band_count);
+    // A shadow pass's drawn tiles, a band's row of them to each band.
+    let shadow = view.writes == Writes::ShadowDepth;
+    let tiles_x = grid.width.div_ceil(tile) as usize;
+    let mut drawn = vec![0u32; if shadow { tiles_x * band_count } else { 0 }];
+    let drawn_bands: Vec<&mut [u32]> = if shadow {
+        drawn.chunks_mut(tiles_x).collect()
+    } else {
+        (0..band_count).map(|_| <&mut [u32]>::default()).collect()
+    };
     let bands: Vec<_> = color_bands
         .into_iter()
         .zip(depth_bands)
+        .zip(drawn_bands)
         .zip(scratch.iter_mut())
-        .map(|((c, d), b)| (&mut b.tile, (c, d, &mut b.shade, &mut b.samples)))
+        .map(|(((c, d), t), b)| (&mut b.tile, (c, d, t, &mut b.shade, &mut b.samples)))
         .collect();
     let stats = raster::rasterize(
         &draws,
@@ -133,10 +156,13 @@ pub fn render_view(
         shaded,
         cancel,
         bands,
-        |vis, (band_c, band_d, scratch, samples)| {
+        |vis, (band_c, band_d, band_t, scratch, samples)| {
             let x0 = (vis.rect.x0 / s) as usize;
             if !shaded {
                 resolve::depth(vis.depth, vis.rect.w, vis.rect.h, s, band_d, w, x0);
+                if let Some(t) = band_t.get_mut((vis.rect.x0 / tile) as usize) {
+                    *t = u32::from(!vis.empty);
+                }
                 return;
             }
             if s == 1 {
@@ -161,7 +187,10 @@ pub fn render_view(
     let stats = stats?;
     let (width, height) = (view.width, view.height);
     if view.writes == Writes::ShadowDepth {
-        return Ok((ViewImage::Shadow(DepthImage { width, height, depth }), stats));
+        return Ok((
+            ViewImage::Shadow(ShadowDepth { image: DepthImage { width, height, depth }, drawn }),
+            stats,
+        ));
     }
     if !shaded {
         // Every channel the depth, alpha 1, in a kept colour buffer (every texel written).

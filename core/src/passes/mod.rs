@@ -35,7 +35,7 @@ use rayon::prelude::*;
 use crate::cancel::Cancel;
 use crate::composite::Operator;
 use crate::error::{Error, Result};
-use crate::image::{DepthImage, RgbaImage};
+use crate::image::RgbaImage;
 use crate::raster::RasterStats;
 use crate::shade::Maps;
 use crate::texture::Texture;
@@ -77,7 +77,8 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
     let mut passes = Vec::with_capacity(graph.passes().len());
     let mut layers: Vec<Option<LayerImage>> = (0..graph.targets().len()).map(|_| None).collect();
     let mut frame_maps: Vec<Option<Texture>> = (0..graph.map_slots()).map(|_| None).collect();
-    let mut frame_shadows: Vec<Option<DepthImage>> = (0..graph.shadow_slots()).map(|_| None).collect();
+    let mut frame_shadows: Vec<Option<layer::ShadowDepth>> =
+        (0..graph.shadow_slots()).map(|_| None).collect();
     // A lone layer that is not an output goes over the background as it is written, and the
     // composite takes it as it is.
     let fused = match graph.composite() {
@@ -146,12 +147,12 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
     let mut shadow_maps = Vec::new();
     for t in graph.targets() {
         let TargetKind::Shadow { slot } = t.kind else { continue };
-        let Some(depth) = frame_shadows[slot as usize].take() else { continue };
+        let Some(map) = frame_shadows[slot as usize].take() else { continue };
         if outputs.layers {
             let name = t.name.strip_prefix("shadow:").unwrap_or(&t.name).to_string();
-            shadow_maps.push(ShadowImage { name, depth });
+            shadow_maps.push(ShadowImage { name, depth: map.image });
         } else {
-            p.targets.give_depth(depth.depth);
+            p.targets.give_depth(map.image.depth);
         }
     }
     Ok(Frame { image, layers, shadow_maps, passes, stats })

@@ -56,13 +56,74 @@ pub struct ShadowFace<'a> {
     pub depth: &'a [f32],
     /// `2 / (size · |row 0 of clip|)`: times the clip `w` of a point, a texel's world size there.
     pub texel: f32,
+    /// Per tile of `2^tile_shift` texels square, row by row (`tiles_x` a row), whether
+    /// anything was drawn into it: a tile of 0 holds only the clear's 1s, which the vector
+    /// lookups then take without reading the map. Empty: every tile may hold anything.
+    pub drawn: &'a [u32],
+    /// log₂ of the tiles' side.
+    pub tile_shift: u32,
+    /// Tiles per row.
+    pub tiles_x: u32,
 }
 
 impl<'a> ShadowFace<'a> {
     /// The face for `clip` and its `depth` map of side `size`.
     pub fn new(clip: Mat4, size: u32, depth: &'a [f32]) -> Self {
         let row0 = Vec3::new(clip.x_axis.x, clip.y_axis.x, clip.z_axis.x);
-        ShadowFace { clip, size, depth, texel: 2.0 / (size as f32 * row0.length()) }
+        ShadowFace {
+            clip,
+            size,
+            depth,
+            texel: 2.0 / (size as f32 * row0.length()),
+            drawn: &[],
+            tile_shift: 0,
+            tiles_x: 0,
+        }
+    }
+
+    /// The face with `drawn`, per tile of `tile` texels square (a power of two), whether
+    /// anything was drawn into it (a tile of 0 holds only 1s). Ignored unless it has one entry
+    /// per tile.
+    pub fn with_drawn(self, drawn: &'a [u32], tile: u32) -> Self {
+        let tiles = self.size.div_ceil(tile.max(1)) as usize;
+        if !tile.is_power_of_two() || drawn.len() != tiles * tiles {
+            return self;
+        }
+        ShadowFace { drawn, tile_shift: tile.trailing_zeros(), tiles_x: tiles as u32, ..self }
+    }
+
+    /// Lanes of `read` (texel `(i, j)` in the map) whose tile anything was drawn into.
+    ///
+    /// # Safety
+    /// Every lane of `read` must be a texel of the map.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn drawn_avx2(
+        &self,
+        read: std::arch::x86_64::__m256,
+        (i, j): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i),
+    ) -> std::arch::x86_64::__m256 {
+        use std::arch::x86_64::*;
+        if self.drawn.is_empty() {
+            return read;
+        }
+        let shift = _mm_cvtsi32_si128(self.tile_shift as i32);
+        let tile = _mm256_add_epi32(
+            _mm256_mullo_epi32(_mm256_srl_epi32(j, shift), _mm256_set1_epi32(self.tiles_x as i32)),
+            _mm256_srl_epi32(i, shift),
+        );
+        // SAFETY: a texel's tile is one of `drawn`'s (`with_drawn` checked its length); the
+        // lanes not read read nothing.
+        let d = unsafe {
+            _mm256_mask_i32gather_epi32::<4>(
+                _mm256_setzero_si256(),
+                self.drawn.as_ptr().cast(),
+                tile,
+                _mm256_castps_si256(read),
+            )
+        };
+        _mm256_and_ps(read, _mm256_castsi256_ps(_mm256_cmpgt_epi32(d, _mm256_setzero_si256())))
     }
 }
 
@@ -156,12 +217,11 @@ impl LightShadow<'_> {
         w: &[std::arch::x86_64::__m256; 3],
         l: Vec3,
     ) -> std::arch::x86_64::__m256 {
-        use super::simd::{finite, lanes, load, select};
+        use super::simd::{finite, select};
         use std::arch::x86_64::*;
         let Some(face) = self.faces.first().copied().flatten() else { return _mm256_set1_ps(1.0) };
         if t.normal.is_some() {
-            let w = w.map(|v| lanes(v));
-            return load(&std::array::from_fn(|k| self.visibility_at(t, [w[0][k], w[1][k], w[2][k]], l)));
+            return self.visibility_lanes(t, w, l);
         }
         // The clip coordinates `clip[0]·w0 + clip[1]·w1 + clip[2]·w2` (as `Vec4` orders
         // them), then the window position, as `window_of`.
@@ -185,15 +245,12 @@ impl LightShadow<'_> {
         let (a, b) = t.gradient.unwrap_or((0.0, 0.0));
         let one = _mm256_set1_ps(1.0);
         let n = face.size as usize;
-        if self.params.pcf > 1 || face.depth.len() < n * n {
-            let (x, y, z, valid) = (lanes(x), lanes(y), lanes(z), _mm256_movemask_ps(valid));
-            return load(&std::array::from_fn(|k| {
-                if valid >> k & 1 == 1 {
-                    filter(&face, self.params.pcf, x[k], y[k], (z[k], a, b))
-                } else {
-                    1.0
-                }
-            }));
+        if face.depth.len() >= n * n && self.params.pcf > 1 {
+            // SAFETY: the map holds its `n²` texels.
+            return unsafe { box_avx2(&face, self.params.pcf, (x, y, z), (a, b), valid) };
+        }
+        if face.depth.len() < n * n {
+            return filter_lanes(&face, self.params.pcf, (x, y, z), (a, b), valid);
         }
         // `filter`'s nearest texel: in the map where `floor` is in [0, n), and then it is the
         // texel's index, exactly, as an `f32`.
@@ -214,20 +271,39 @@ impl LightShadow<'_> {
             _mm256_add_ps(z, _mm256_mul_ps(_mm256_set1_ps(a), _mm256_sub_ps(_mm256_add_ps(fx, half), x))),
             _mm256_mul_ps(_mm256_set1_ps(b), _mm256_sub_ps(_mm256_add_ps(fy, half), y)),
         );
-        let fx = _mm256_and_ps(fx, inside);
-        let fy = _mm256_and_ps(fy, inside);
-        let index = _mm256_add_epi32(
-            _mm256_mullo_epi32(_mm256_cvttps_epi32(fy), _mm256_set1_epi32(face.size as i32)),
-            _mm256_cvttps_epi32(fx),
-        );
+        let (i, j) =
+            (_mm256_cvttps_epi32(_mm256_and_ps(fx, inside)), _mm256_cvttps_epi32(_mm256_and_ps(fy, inside)));
+        let index = _mm256_add_epi32(_mm256_mullo_epi32(j, _mm256_set1_epi32(face.size as i32)), i);
+        // SAFETY: the lanes of `inside` are texels of the map.
+        let read = unsafe { face.drawn_avx2(inside, (i, j)) };
         // SAFETY: the lanes gathered are inside the map (`j·n + i < n² ≤ depth.len()`); the
-        // others read nothing.
-        let d = unsafe { _mm256_mask_i32gather_ps::<4>(one, face.depth.as_ptr(), index, inside) };
+        // others read nothing, and take the clear's 1 that their tile holds.
+        let d = if _mm256_movemask_ps(read) == 0 {
+            one
+        } else {
+            unsafe { _mm256_mask_i32gather_ps::<4>(one, face.depth.as_ptr(), index, read) }
+        };
         let lit = _mm256_or_ps(
             _mm256_cmp_ps::<_CMP_LE_OQ>(zr, d),
             _mm256_xor_ps(inside, _mm256_castsi256_ps(_mm256_set1_epi32(-1))),
         );
         select(lit, one, zero)
+    }
+
+    /// [`LightShadow::visibility_at`] lane by lane (out of line: its lanes' unpacking is not
+    /// to be hoisted into the vector path).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn visibility_lanes(
+        &self,
+        t: &ShadowTri,
+        w: &[std::arch::x86_64::__m256; 3],
+        l: Vec3,
+    ) -> std::arch::x86_64::__m256 {
+        use super::simd::{lanes, load};
+        let w = w.map(|v| lanes(v));
+        load(&std::array::from_fn(|k| self.visibility_at(t, [w[0][k], w[1][k], w[2][k]], l)))
     }
 
     /// The bias's offset of a receiver with face normal `n` (unit, either side), `l` towards
@@ -376,6 +452,111 @@ fn filter(face: &ShadowFace<'_>, pcf: u32, x: f32, y: f32, (z, a, b): (f32, f32,
         sum += wv * row;
     }
     (sum / (w * w)).clamp(0.0, 1.0)
+}
+
+/// [`filter`] lane by lane at eight window positions `(x, y, z)`, lanes not `valid` lit.
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+#[target_feature(enable = "avx2")]
+fn filter_lanes(
+    face: &ShadowFace<'_>,
+    pcf: u32,
+    (x, y, z): (std::arch::x86_64::__m256, std::arch::x86_64::__m256, std::arch::x86_64::__m256),
+    (a, b): (f32, f32),
+    valid: std::arch::x86_64::__m256,
+) -> std::arch::x86_64::__m256 {
+    use super::simd::{lanes, load};
+    let (x, y, z, valid) = (lanes(x), lanes(y), lanes(z), std::arch::x86_64::_mm256_movemask_ps(valid));
+    load(&std::array::from_fn(|k| {
+        if valid >> k & 1 == 1 { filter(face, pcf, x[k], y[k], (z[k], a, b)) } else { 1.0 }
+    }))
+}
+
+/// [`filter`]'s box (`pcf` ≥ 2) at eight window positions `(x, y, z)` at once, lanes not
+/// `valid` lit: each lane the same operations in the same order (the same weights, the same
+/// compare, inside the map and at its edges), so the same bits.
+///
+/// # Safety
+/// `face.depth` must hold `face.size²` texels.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn box_avx2(
+    face: &ShadowFace<'_>,
+    pcf: u32,
+    (x, y, z): (std::arch::x86_64::__m256, std::arch::x86_64::__m256, std::arch::x86_64::__m256),
+    (a, b): (f32, f32),
+    valid: std::arch::x86_64::__m256,
+) -> std::arch::x86_64::__m256 {
+    use super::simd::select;
+    use std::arch::x86_64::*;
+    let k = pcf.min(MAX_TAPS as u32) as usize;
+    let w = (pcf - 1) as f32;
+    let (zero, one, half) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0), _mm256_set1_ps(0.5));
+    let (av, bv, n) = (_mm256_set1_ps(a), _mm256_set1_ps(b), _mm256_set1_ps(face.size as f32));
+    let wv = _mm256_set1_ps(w);
+    let (x0, y0) = (_mm256_sub_ps(x, _mm256_set1_ps(w / 2.0)), _mm256_sub_ps(y, _mm256_set1_ps(w / 2.0)));
+    let (i0, j0) = (_mm256_floor_ps(x0), _mm256_floor_ps(y0));
+    let kf = _mm256_set1_ps(k as f32);
+    // `i0 ≥ 0 && j0 ≥ 0 && i0 + k ≤ n && j0 + k ≤ n`.
+    let inside = _mm256_and_ps(
+        _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(i0, zero), _mm256_cmp_ps::<_CMP_GE_OQ>(j0, zero)),
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(i0, kf), n),
+            _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(j0, kf), n),
+        ),
+    );
+    // Tap `t`'s weight along an axis: `((lo + w).min(c + 1) − lo.max(c)).max(0)`, `c = first + t`.
+    let weight = |lo: __m256, c: __m256| {
+        let hi = _mm256_min_ps(_mm256_add_ps(lo, wv), _mm256_add_ps(c, one));
+        _mm256_max_ps(_mm256_sub_ps(hi, _mm256_max_ps(lo, c)), zero)
+    };
+    // The receiver's depth at texel centre (i, j): `z + a·(i + ½ − x) + b·(j + ½ − y)`.
+    let at = |i: __m256, j: __m256| {
+        let ax = _mm256_mul_ps(av, _mm256_sub_ps(_mm256_add_ps(i, half), x));
+        _mm256_add_ps(_mm256_add_ps(z, ax), _mm256_mul_ps(bv, _mm256_sub_ps(_mm256_add_ps(j, half), y)))
+    };
+    let in_map = |i: __m256, j: __m256| {
+        _mm256_and_ps(
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(i, zero), _mm256_cmp_ps::<_CMP_GE_OQ>(j, zero)),
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(i, n), _mm256_cmp_ps::<_CMP_LT_OQ>(j, n)),
+        )
+    };
+    let size = _mm256_set1_epi32(face.size as i32);
+    let mut sum = zero;
+    for u in 0..k {
+        let j = _mm256_add_ps(j0, _mm256_set1_ps(u as f32));
+        let wy = weight(y0, j);
+        let z_row = at(i0, j);
+        let mut row = zero;
+        for t in 0..k {
+            let tf = _mm256_set1_ps(t as f32);
+            let i = _mm256_add_ps(i0, tf);
+            let wx = weight(x0, i);
+            // Inside the map every tap is `z_row + a·t`; at its edges each tap's own plane depth.
+            let receiver = select(inside, _mm256_add_ps(z_row, _mm256_mul_ps(av, tf)), at(i, j));
+            let texel = _mm256_and_ps(valid, in_map(i, j));
+            let (ii, jj) =
+                (_mm256_cvttps_epi32(_mm256_and_ps(i, texel)), _mm256_cvttps_epi32(_mm256_and_ps(j, texel)));
+            let index = _mm256_add_epi32(_mm256_mullo_epi32(jj, size), ii);
+            // SAFETY: the lanes of `texel` are texels of the map.
+            let read = unsafe { face.drawn_avx2(texel, (ii, jj)) };
+            // SAFETY: the lanes gathered are texels of the map (`j·n + i < n²`, the caller's
+            // promise); the others read nothing (a texel of a tile nothing was drawn into takes
+            // the clear's 1 it holds).
+            let d = if _mm256_movemask_ps(read) == 0 {
+                one
+            } else {
+                unsafe { _mm256_mask_i32gather_ps::<4>(one, face.depth.as_ptr(), index, read) }
+            };
+            let not_read = _mm256_xor_ps(texel, _mm256_castsi256_ps(_mm256_set1_epi32(-1)));
+            let lit = _mm256_or_ps(not_read, _mm256_cmp_ps::<_CMP_LE_OQ>(receiver, d));
+            row = _mm256_add_ps(row, _mm256_and_ps(lit, wx));
+        }
+        sum = _mm256_add_ps(sum, _mm256_mul_ps(wy, row));
+    }
+    let v = _mm256_min_ps(_mm256_max_ps(_mm256_div_ps(sum, _mm256_set1_ps(w * w)), zero), one);
+    select(valid, v, one)
 }
 
 /// The most texels a filter reads along an axis.

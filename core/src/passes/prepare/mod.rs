@@ -27,7 +27,6 @@ use crate::cancel::Cancel;
 use crate::decode::gltf;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
-use crate::image::DepthImage;
 use crate::limits::Limits;
 use crate::output::encode::Encoding8;
 use crate::raster::Cull;
@@ -138,7 +137,7 @@ impl Prepared {
     /// empty when no light casts shadows.
     pub(crate) fn light_shadows<'a>(
         &self,
-        frame_shadows: &'a [Option<DepthImage>],
+        frame_shadows: &'a [Option<super::layer::ShadowDepth>],
     ) -> Vec<Option<LightShadow<'a>>> {
         if self.shadows.is_empty() {
             return Vec::new();
@@ -155,7 +154,8 @@ impl Prepared {
         for (slot, (i, k, m, size)) in self.shadow_faces().enumerate() {
             let light = self.shadows[i].light;
             let (Some(Some(d)), Some(ls)) = (frame_shadows.get(slot), out[light].as_mut()) else { continue };
-            ls.faces[k] = Some(ShadowFace::new(m.as_mat4(), size, &d.depth));
+            let face = ShadowFace::new(m.as_mat4(), size, &d.image.depth);
+            ls.faces[k] = Some(face.with_drawn(&d.drawn, super::layer::SHADOW_TILE));
         }
         out
     }

@@ -33,8 +33,9 @@ mod avx2 {
 
     use super::super::super::interp::Mode;
     use super::super::super::light::Light;
+    use super::super::super::shadow::{LightShadow, ShadowTri};
     use super::super::super::simd::{LANES, V3, lanes, load, select};
-    use super::super::super::{AlphaMode, ShadeContext, Span, premultiply};
+    use super::super::super::{AlphaMode, ShadeContext, Span, SurfaceMaterial, premultiply};
 
     /// The run `s` into `dst`, eight samples at a time (the last group's lanes past the run
     /// are computed and dropped).
@@ -116,10 +117,7 @@ mod avx2 {
             }
             AlphaMode::Blend => {
                 if _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(alpha, _mm256_setzero_ps())) != 0xff {
-                    let (rgb, alpha) = (rgb.unpack(), lanes(alpha));
-                    for (k, o) in out.iter_mut().enumerate() {
-                        *o = premultiply(rgb[k].extend(alpha[k]), mode);
-                    }
+                    store_lanes(out, &rgb, alpha, mode);
                     return;
                 }
                 // Weights sum to 1 only to rounding: an opaque surface stays exactly opaque.
@@ -155,6 +153,16 @@ mod avx2 {
         out.copy_from_slice(&all[..out.len()]);
     }
 
+    /// [`store`] lane by lane through `premultiply` (out of line, as the other paths below).
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn store_lanes(out: &mut [[f32; 4]], rgb: &V3, alpha: __m256, mode: AlphaMode) {
+        let (rgb, alpha) = (rgb.unpack(), lanes(alpha));
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = premultiply(rgb[k].extend(alpha[k]), mode);
+        }
+    }
+
     /// Blinn-Phong's two sums per lane (`blinn_phong_with`): the diffuse one, from the
     /// ambient, and the specular one, at points `p` (position weights `wp`) with unit normals
     /// `n` and view directions `v`, each light times what its shadow lets through.
@@ -170,42 +178,13 @@ mod avx2 {
         let m = &s.surface.material;
         let mut diffuse = V3::splat(ctx.ambient);
         let mut spec = V3::splat(Vec3::ZERO);
-        // The triangle in world space, for a shadow its set-up does not cover.
-        let tri = || s.idx.map(|i| s.surface.model.transform_point3(s.surface.mesh.positions[i]));
         for (i, light) in ctx.lights.iter().enumerate() {
             let shadow = match ctx.shadows.get(i) {
                 Some(Some(sh)) => Some((sh, s.shadow.get(i).and_then(Option::as_ref))),
                 _ => None,
             };
             let Light::Directional { to_light: l, radiance: e } = *light else {
-                // Point and spot lights, lane by lane through the scalar code.
-                let (ps, ns, vs) = (p.unpack(), n.unpack(), v.unpack());
-                let w = wp.map(|v| lanes(v));
-                let (mut d, mut sp) = (diffuse.unpack(), spec.unpack());
-                for k in 0..LANES {
-                    let Some((l, e)) = light.incident(ps[k]) else { continue };
-                    let nl = ns[k].dot(l);
-                    if nl <= 0.0 {
-                        continue;
-                    }
-                    let seen = match shadow {
-                        Some((sh, Some(t))) => sh.visibility_at(t, [w[0][k], w[1][k], w[2][k]], l),
-                        Some((sh, None)) => sh.visibility(ps[k], tri(), l),
-                        None => 1.0,
-                    };
-                    if seen <= 0.0 {
-                        continue;
-                    }
-                    let e = if seen < 1.0 { e * seen } else { e };
-                    d[k] += e * nl;
-                    if m.specular > 0.0 {
-                        let h = (l + vs[k]).normalize_or_zero();
-                        let nh = ns[k].dot(h).max(0.0);
-                        sp[k] += e * (m.specular * nh.powf(m.shininess));
-                    }
-                }
-                diffuse = pack(&d);
-                spec = pack(&sp);
+                other_light(s, light, shadow, (p, wp, n, v), (&mut diffuse, &mut spec));
                 continue;
             };
             let nl = n.dot(l);
@@ -217,10 +196,7 @@ mod avx2 {
             }
             let seen = match shadow {
                 Some((sh, Some(t))) => sh.visibility_avx2(t, wp, l),
-                Some((sh, None)) => {
-                    let (tri, ps) = (tri(), p.unpack());
-                    load(&std::array::from_fn(|k| sh.visibility(ps[k], tri, l)))
-                }
+                Some((sh, None)) => visibility_lanes(s, sh, p, l),
                 None => _mm256_set1_ps(1.0),
             };
             let lit = _mm256_and_ps(facing, _mm256_cmp_ps::<_CMP_NLE_UQ>(seen, zero));
@@ -238,17 +214,81 @@ mod avx2 {
                 z: select(lit, _mm256_add_ps(diffuse.z, _mm256_mul_ps(inc.z, nl)), diffuse.z),
             };
             if m.specular > 0.0 {
-                let (lit, ns, vs, inc) = (_mm256_movemask_ps(lit), n.unpack(), v.unpack(), inc.unpack());
-                let mut sp = spec.unpack();
-                for k in (0..LANES).filter(|&k| lit >> k & 1 == 1) {
-                    let h = (l + vs[k]).normalize_or_zero();
-                    let nh = ns[k].dot(h).max(0.0);
-                    sp[k] += inc[k] * (m.specular * nh.powf(m.shininess));
-                }
-                spec = pack(&sp);
+                highlight(m, (l, &inc, _mm256_movemask_ps(lit)), (n, v), &mut spec);
             }
         }
         (diffuse, spec)
+    }
+
+    // What runs lane by lane is out of line: its lanes' unpacking must not be hoisted into the
+    // vector path (which it would be, out of the loop over lights, as loop-invariant).
+
+    /// A point or spot light's terms, lane by lane through the scalar code.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn other_light(
+        s: &Span<'_, '_>,
+        light: &Light,
+        shadow: Option<(&LightShadow<'_>, Option<&ShadowTri>)>,
+        (p, wp, n, v): (&V3, &[__m256; 3], &V3, &V3),
+        (diffuse, spec): (&mut V3, &mut V3),
+    ) {
+        let m = &s.surface.material;
+        let (ps, ns, vs) = (p.unpack(), n.unpack(), v.unpack());
+        let w = wp.map(|v| lanes(v));
+        let (mut d, mut sp) = (diffuse.unpack(), spec.unpack());
+        for k in 0..LANES {
+            let Some((l, e)) = light.incident(ps[k]) else { continue };
+            let nl = ns[k].dot(l);
+            if nl <= 0.0 {
+                continue;
+            }
+            let seen = match shadow {
+                Some((sh, Some(t))) => sh.visibility_at(t, [w[0][k], w[1][k], w[2][k]], l),
+                Some((sh, None)) => sh.visibility(ps[k], world_triangle(s), l),
+                None => 1.0,
+            };
+            if seen <= 0.0 {
+                continue;
+            }
+            let e = if seen < 1.0 { e * seen } else { e };
+            d[k] += e * nl;
+            if m.specular > 0.0 {
+                let h = (l + vs[k]).normalize_or_zero();
+                let nh = ns[k].dot(h).max(0.0);
+                sp[k] += e * (m.specular * nh.powf(m.shininess));
+            }
+        }
+        *diffuse = pack(&d);
+        *spec = pack(&sp);
+    }
+
+    /// A directional light's highlight in the lanes of mask `lit`, `inc` its incident
+    /// radiance there.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn highlight(m: &SurfaceMaterial, (l, inc, lit): (Vec3, &V3, i32), (n, v): (&V3, &V3), spec: &mut V3) {
+        let (ns, vs, inc) = (n.unpack(), v.unpack(), inc.unpack());
+        let mut sp = spec.unpack();
+        for k in (0..LANES).filter(|&k| lit >> k & 1 == 1) {
+            let h = (l + vs[k]).normalize_or_zero();
+            let nh = ns[k].dot(h).max(0.0);
+            sp[k] += inc[k] * (m.specular * nh.powf(m.shininess));
+        }
+        *spec = pack(&sp);
+    }
+
+    /// A one-map light's visibility at points `p` of a triangle it has no set-up for.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn visibility_lanes(s: &Span<'_, '_>, sh: &LightShadow<'_>, p: &V3, l: Vec3) -> __m256 {
+        let (tri, ps) = (world_triangle(s), p.unpack());
+        load(&std::array::from_fn(|k| sh.visibility(ps[k], tri, l)))
+    }
+
+    /// The run's triangle in world space.
+    fn world_triangle(s: &Span<'_, '_>) -> [Vec3; 3] {
+        s.idx.map(|i| s.surface.model.transform_point3(s.surface.mesh.positions[i]))
     }
 
     /// Eight `Vec3`s as lanes.
