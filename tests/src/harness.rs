@@ -255,6 +255,7 @@ pub fn drawable(o: Object, pointer: &str) -> Drawable {
         mirrored: false,
         pointer: pointer.to_owned(),
         convex: false,
+        closed: false,
     }
 }
 

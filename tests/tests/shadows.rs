@@ -510,3 +510,30 @@ fn a_map_draws_only_what_can_shadow_something_seen() {
     }));
     assert_eq!(casters(&crate_), [1, 2]);
 }
+
+#[test]
+fn a_closed_caster_s_far_faces_are_skipped_unless_the_light_is_inside_it() {
+    let prepared = |doc: &Value| {
+        let bytes = serde_json::to_vec(doc).unwrap();
+        let limits = Limits::default();
+        let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
+        tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap()
+    };
+    // The sphere, lit from outside: its map skips the faces turned away from the light.
+    let p = prepared(&scene(512, 3, 45.0));
+    assert_eq!(p.shadows[0].culls, [tessel_core::raster::Cull::Back]);
+    // A lamp: a point light inside a closed box over the plane. The box's inside faces are
+    // the ones turned towards the light, so it is drawn as it is, and the plane, under the
+    // box, gets none of the light (all of it at the ambient level).
+    let mut lamp = scene(64, 1, 45.0);
+    lamp["lights"] =
+        json!([{ "point": { "position": [0, 1.5, 0], "intensity": 20, "shadow": { "size": 256 } } }]);
+    lamp["objects"][1] = json!({ "mesh": { "box": { "size": [1, 1, 1] } }, "transform": { "translate": [0, 1.5, 0] }, "material": "white" });
+    let p = prepared(&lamp);
+    assert_eq!(p.shadows[0].casters, [1]);
+    assert_eq!(p.shadows[0].culls, [tessel_core::raster::Cull::None]);
+    // (The box's outside faces have the light behind them: ambient too.)
+    let px = render(&lamp);
+    let lit = px.iter().filter(|c| c[0] > 0.2 + 1e-4).count();
+    assert_eq!(lit, 0, "{lit} of {} pixels lit through the lamp's box", px.len());
+}

@@ -77,6 +77,15 @@ pub fn in_place(depth: &[f32], w: u32, h: u32, mut dst: Dest<'_>) {
     }
 }
 
+/// [`depth`] of a tile no triangle reached (every sample 1): its `(sw / s) × (sh / s)` pixels
+/// of `dst` set to 1, the samples unread.
+pub fn depth_clear(sw: u32, sh: u32, s: u32, dst: &mut [f32], stride: usize, x0: usize) {
+    let (pw, ph) = ((sw / s) as usize, (sh / s) as usize);
+    for py in 0..ph {
+        dst[py * stride + x0..][..pw].fill(1.0);
+    }
+}
+
 /// The depth of a tile of `sw × sh` samples with `s × s` per pixel, nearest sample per pixel,
 /// into rows of `dst` (`stride` pixels apart) from column `x0` (a pass that writes depth alone).
 pub fn depth(depth: &[f32], sw: u32, sh: u32, s: u32, dst: &mut [f32], stride: usize, x0: usize) {

@@ -83,10 +83,11 @@ pub fn render_view(
             clip: &clips[k],
             screen: &screens[k],
             indices: &o.mesh.indices,
-            cull: match view.culling {
+            cull: match &view.culling {
                 FaceCulling::AsDrawn => o.cull,
                 FaceCulling::All(c) if o.mirrored => c.mirrored(),
-                FaceCulling::All(c) => c,
+                FaceCulling::All(c) => *c,
+                FaceCulling::Each(c) => c.get(k).copied().unwrap_or(o.cull),
             },
             first_id,
         });
@@ -159,7 +160,11 @@ pub fn render_view(
         |vis, (band_c, band_d, band_t, scratch, samples)| {
             let x0 = (vis.rect.x0 / s) as usize;
             if !shaded {
-                resolve::depth(vis.depth, vis.rect.w, vis.rect.h, s, band_d, w, x0);
+                if vis.empty {
+                    resolve::depth_clear(vis.rect.w, vis.rect.h, s, band_d, w, x0);
+                } else {
+                    resolve::depth(vis.depth, vis.rect.w, vis.rect.h, s, band_d, w, x0);
+                }
                 if let Some(t) = band_t.get_mut((vis.rect.x0 / tile) as usize) {
                     *t = u32::from(!vis.empty);
                 }

@@ -26,7 +26,7 @@ pub enum Writes {
 }
 
 /// Which faces a view culls.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum FaceCulling {
     /// Each drawable's own (its material's, already swapped for a mirrored model).
     #[default]
@@ -34,6 +34,10 @@ pub enum FaceCulling {
     /// The same rule for every drawable, in object space (swapped for a mirrored model as a
     /// material's is): a shadow map may draw back faces only, for instance.
     All(Cull),
+    /// Per drawable of the view (in the order of [`View::objects`]), its culling in screen
+    /// space (a mirrored model's already swapped): a shadow map skips the faces of a closed
+    /// drawable that are turned away from the light.
+    Each(Vec<Cull>),
 }
 
 /// One viewpoint and what to render from it.

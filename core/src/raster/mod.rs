@@ -197,6 +197,9 @@ where
         if ids_too {
             ids.resize(side * side, EMPTY);
         }
+        // How much of the band's memory holds the clear (1 and EMPTY): a run of empty tiles
+        // clears it once.
+        let mut clear = 0usize;
         for tx in 0..tiles_x {
             if cancel.reason().is_some() {
                 return;
@@ -204,9 +207,14 @@ where
             let t = ty * tiles_x + tx;
             let rect = rects[t];
             let n = (rect.w * rect.h) as usize;
-            depth[..n].fill(1.0);
+            if clear < n {
+                depth[..n].fill(1.0);
+                if ids_too {
+                    ids[..n].fill(EMPTY);
+                }
+                clear = n;
+            }
             let ids = if ids_too { &mut ids[..n] } else { &mut [][..] };
-            ids.fill(EMPTY);
             let mut empty = true;
             bins.replay(t, |tri| {
                 empty = false;
@@ -216,6 +224,9 @@ where
                     tile::raster_depth(tri, rect, &mut depth[..n]);
                 }
             });
+            if !empty {
+                clear = 0;
+            }
             per_tile(&VisTile { rect, depth: &depth[..n], ids, empty }, &mut band);
         }
     });

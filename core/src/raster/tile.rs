@@ -266,7 +266,19 @@ unsafe fn span_depth_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32]) {
             _mm256_storeu_ps(dp.add(i), _mm256_blendv_ps(d, z, nearer));
         }
     }
-    span_depth(t, zrow, k0 + full as i32, &mut depth[full..]);
+    // The last `n mod 8` as one masked group (the same operations: the same depths).
+    let rem = (n - full) as i32;
+    if rem > 0 {
+        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
+        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
+        // SAFETY: the lanes of `mask` are `full..n`; the others are neither read nor written.
+        unsafe {
+            let d = _mm256_maskload_ps(dp.add(full), mask);
+            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
+            _mm256_maskstore_ps(dp.add(full), mask, _mm256_blendv_ps(d, z, nearer));
+        }
+    }
 }
 
 /// The depth test along one span of a big triangle: sample `k` of `depth` and `ids` is column
@@ -283,7 +295,7 @@ fn span(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
 
 /// [`span`] eight samples at a time (the same operations, so the same depths and ids; the
 /// clamp's operands are ordered so that NaN stays NaN and −0 stays −0, as `f32::clamp` has it),
-/// the last `len mod 8` through [`span`].
+/// the last `len mod 8` as one masked group.
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -312,5 +324,19 @@ unsafe fn span_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u
             _mm256_storeu_ps(ip.add(i), _mm256_blendv_ps(old, id, nearer));
         }
     }
-    span(t, zrow, k0 + full as i32, &mut depth[full..], &mut ids[full..]);
+    // The last `n mod 8` as one masked group (the same operations: the same depths and ids).
+    let rem = (n - full) as i32;
+    if rem > 0 {
+        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
+        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
+        // SAFETY: the lanes of `mask` are `full..n`; the others are neither read nor written.
+        unsafe {
+            let d = _mm256_maskload_ps(dp.add(full), mask);
+            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
+            _mm256_maskstore_ps(dp.add(full), mask, _mm256_blendv_ps(d, z, nearer));
+            let old = _mm256_maskload_ps(ip.add(full), mask);
+            _mm256_maskstore_ps(ip.add(full), mask, _mm256_blendv_ps(old, id, nearer));
+        }
+    }
 }

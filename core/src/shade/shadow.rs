@@ -523,6 +523,22 @@ unsafe fn box_avx2(
         )
     };
     let size = _mm256_set1_epi32(face.size as i32);
+    // The lanes whose box may read a tile anything was drawn into: a box inside the map and
+    // inside one tile reads that tile's texels alone; any other reads as it would.
+    let may_read = if face.drawn.is_empty() {
+        _mm256_castsi256_ps(_mm256_set1_epi32(-1))
+    } else {
+        let whole = _mm256_and_ps(valid, inside);
+        let (ii, jj) =
+            (_mm256_cvttps_epi32(_mm256_and_ps(i0, whole)), _mm256_cvttps_epi32(_mm256_and_ps(j0, whole)));
+        let (m, last) = (_mm256_set1_epi32((1 << face.tile_shift) - 1), _mm256_set1_epi32(k as i32 - 1));
+        let side = _mm256_set1_epi32(1 << face.tile_shift);
+        let fits = |c: __m256i| _mm256_cmpgt_epi32(side, _mm256_add_epi32(_mm256_and_si256(c, m), last));
+        let one_tile = _mm256_and_ps(whole, _mm256_castsi256_ps(_mm256_and_si256(fits(ii), fits(jj))));
+        // SAFETY: the lanes of `one_tile` are texels of the map.
+        let drawn = unsafe { face.drawn_avx2(one_tile, (ii, jj)) };
+        _mm256_or_ps(drawn, _mm256_xor_ps(one_tile, _mm256_castsi256_ps(_mm256_set1_epi32(-1))))
+    };
     let mut sum = zero;
     for u in 0..k {
         let j = _mm256_add_ps(j0, _mm256_set1_ps(u as f32));
@@ -539,8 +555,7 @@ unsafe fn box_avx2(
             let (ii, jj) =
                 (_mm256_cvttps_epi32(_mm256_and_ps(i, texel)), _mm256_cvttps_epi32(_mm256_and_ps(j, texel)));
             let index = _mm256_add_epi32(_mm256_mullo_epi32(jj, size), ii);
-            // SAFETY: the lanes of `texel` are texels of the map.
-            let read = unsafe { face.drawn_avx2(texel, (ii, jj)) };
+            let read = _mm256_and_ps(texel, may_read);
             // SAFETY: the lanes gathered are texels of the map (`j·n + i < n²`, the caller's
             // promise); the others read nothing (a texel of a tile nothing was drawn into takes
             // the clear's 1 it holds).

@@ -61,6 +61,10 @@ pub struct Drawable {
     /// Whether no part of it can shadow another part (a procedural plane, box or sphere not
     /// displaced): its shadow maps then need not cover it for its own sake.
     pub convex: bool,
+    /// Whether it is a closed surface (a procedural sphere or box not displaced): from a light
+    /// outside it, its faces turned away from the light are hidden behind the others, and its
+    /// shadow maps skip them.
+    pub closed: bool,
 }
 
 /// One layer of the camera: a name and the drawables in it, in scene order.
@@ -171,7 +175,7 @@ impl Prepared {
                     height: size,
                     samples_per_axis: 1,
                     mode: crate::shade::interp::Mode::Perspective,
-                    culling: super::view::FaceCulling::AsDrawn,
+                    culling: super::view::FaceCulling::Each(self.shadows[i].culls.clone()),
                     objects: self.shadows[i].casters.clone(),
                     writes: super::view::Writes::ShadowDepth,
                 };

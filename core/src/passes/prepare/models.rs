@@ -156,6 +156,7 @@ pub(super) fn build(
                 }
             };
             let convex = obj.mesh.is_some() && (displacement.is_none() || mesh.uvs.is_empty());
+            let closed = convex && !matches!(obj.mesh, Some(MeshSource::Plane(_)));
             let mesh = match displacement {
                 Some(_) if mesh.uvs.is_empty() => {
                     unapplied("displacement map", 0);
@@ -190,7 +191,7 @@ pub(super) fn build(
                 });
             }
             let k = objects.len();
-            objects.push(drawable(mesh, model, material, (cull, convex), pointer.clone()));
+            objects.push(drawable(mesh, model, material, (cull, convex, closed), pointer.clone()));
             match layers.iter_mut().find(|l| l.name == obj.layer) {
                 Some(l) => l.objects.push(k),
                 None => layers.push(LayerPlan { name: obj.layer.clone(), objects: vec![k] }),
@@ -275,7 +276,7 @@ fn drawable(
     mesh: Arc<Mesh>,
     model: Mat4,
     material: SurfaceMaterial,
-    (cull, convex): (Cull, bool),
+    (cull, convex, closed): (Cull, bool, bool),
     pointer: String,
 ) -> Drawable {
     let linear = Mat3::from_mat4(model);
@@ -294,5 +295,6 @@ fn drawable(
         mirrored,
         pointer,
         convex,
+        closed,
     }
 }

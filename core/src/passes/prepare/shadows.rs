@@ -22,6 +22,7 @@ use glam::{DMat4, DVec3, DVec4, Vec3};
 
 use super::Drawable;
 use crate::geometry::camera;
+use crate::raster::Cull;
 use crate::scene::{self, Scene};
 use crate::shade::shadow::ShadowParams;
 
@@ -41,6 +42,10 @@ pub struct ShadowPlan {
     /// The drawables its maps draw (indices, ascending): those that can shadow something
     /// seen ([`casters`]).
     pub casters: Vec<usize>,
+    /// Per caster, how its maps cull it (screen space): a closed drawable with the light
+    /// outside its box, its back faces (those turned away from the light, which the faces
+    /// turned towards it hide); any other as it is drawn.
+    pub culls: Vec<Cull>,
 }
 
 impl ShadowPlan {
@@ -80,6 +85,10 @@ impl Aabb {
                 if k & 4 == 0 { a.z } else { b.z },
             )
         })
+    }
+    /// Whether `p` is in the box or on it (a light on a closed surface is not outside it).
+    fn contains(&self, p: DVec3) -> bool {
+        (p.cmpge(self.min) & p.cmple(self.max)).all()
     }
     fn overlaps_xy(&self, o: &Aabb) -> bool {
         self.min.x <= o.max.x && o.min.x <= self.max.x && self.min.y <= o.max.y && o.min.y <= self.max.y
@@ -205,6 +214,7 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                     cube: None,
                     faces: vec![face.map(|m| (m, sh.size))],
                     casters: Vec::new(),
+                    culls: Vec::new(),
                 }
             }
             scene::Light::Spot(s) if s.cone_angle <= 60.0 => {
@@ -215,7 +225,15 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let t = half.tan() * (1.0 + 2.0 * margin(sh.pcf) / sh.size as f64);
                 let face =
                     perspective(pos, axis, t, &seen, nearest_surface(pos, objects)).map(|m| (m, sh.size));
-                ShadowPlan { light: i, name, params, cube: None, faces: vec![face], casters: Vec::new() }
+                ShadowPlan {
+                    light: i,
+                    name,
+                    params,
+                    cube: None,
+                    faces: vec![face],
+                    casters: Vec::new(),
+                    culls: Vec::new(),
+                }
             }
             scene::Light::Spot(s) => {
                 let pos = DVec3::from_array(s.position.map(f64::from));
@@ -225,16 +243,51 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let reach = (s.cone_angle as f64).to_radians() + 2f64.sqrt().atan();
                 let near = nearest_surface(pos, objects);
                 let faces = cube(pos, sh.size, sh.pcf, &seen, near, |a| a.dot(axis).acos() < reach);
-                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces, casters: Vec::new() }
+                ShadowPlan {
+                    light: i,
+                    name,
+                    params,
+                    cube: Some(pos.as_vec3()),
+                    faces,
+                    casters: Vec::new(),
+                    culls: Vec::new(),
+                }
             }
             scene::Light::Point(p) => {
                 let pos = DVec3::from_array(p.position.map(f64::from));
                 let faces = cube(pos, sh.size, sh.pcf, &seen, nearest_surface(pos, objects), |_| true);
-                ShadowPlan { light: i, name, params, cube: Some(pos.as_vec3()), faces, casters: Vec::new() }
+                ShadowPlan {
+                    light: i,
+                    name,
+                    params,
+                    cube: Some(pos.as_vec3()),
+                    faces,
+                    casters: Vec::new(),
+                    culls: Vec::new(),
+                }
             }
         };
         let mut plan = plan;
         plan.casters = casters(light, &boxes, (&seen_each, &convex));
+        let position = match light {
+            scene::Light::Directional(_) => None,
+            scene::Light::Point(p) => Some(p.position),
+            scene::Light::Spot(s) => Some(s.position),
+        }
+        .map(|p| DVec3::from_array(p.map(f64::from)));
+        plan.culls = plan
+            .casters
+            .iter()
+            .map(|&c| {
+                let o = &objects[c];
+                let outside = position.is_none_or(|p| !boxes[c].contains(p));
+                match (o.closed && outside, o.mirrored) {
+                    (true, false) => Cull::Back,
+                    (true, true) => Cull::Front,
+                    (false, _) => o.cull,
+                }
+            })
+            .collect();
         if plan.faces.iter().any(Option::is_some) && !plan.casters.is_empty() {
             plans.push(plan);
         }
