@@ -539,12 +539,41 @@ unsafe fn box_avx2(
         let drawn = unsafe { face.drawn_avx2(one_tile, (ii, jj)) };
         _mm256_or_ps(drawn, _mm256_xor_ps(one_tile, _mm256_castsi256_ps(_mm256_set1_epi32(-1))))
     };
+    // Where every valid lane's box is inside the map, a 2-wide box reads each row's two
+    // texels as one 64-bit pair: half the gathered elements.
+    let pairs = k == 2 && _mm256_movemask_ps(_mm256_andnot_ps(inside, valid)) == 0;
     let mut sum = zero;
     for u in 0..k {
         let j = _mm256_add_ps(j0, _mm256_set1_ps(u as f32));
         let wy = weight(y0, j);
         let z_row = at(i0, j);
         let mut row = zero;
+        if pairs {
+            let texel = _mm256_and_ps(valid, inside);
+            let read = _mm256_and_ps(texel, may_read);
+            let d = if _mm256_movemask_ps(read) == 0 {
+                [one, one]
+            } else {
+                let (ii, jj) = (
+                    _mm256_cvttps_epi32(_mm256_and_ps(i0, read)),
+                    _mm256_cvttps_epi32(_mm256_and_ps(j, read)),
+                );
+                let index = _mm256_add_epi32(_mm256_mullo_epi32(jj, size), ii);
+                // SAFETY: for the lanes read, texels `index` and `index + 1` are in the map (the
+                // box is inside it); the others read nothing.
+                unsafe { pair_gather(face.depth, index, read) }
+            };
+            for (t, d) in d.into_iter().enumerate() {
+                let tf = _mm256_set1_ps(t as f32);
+                let wx = weight(x0, _mm256_add_ps(i0, tf));
+                let receiver = _mm256_add_ps(z_row, _mm256_mul_ps(av, tf));
+                let not_read = _mm256_xor_ps(texel, _mm256_castsi256_ps(_mm256_set1_epi32(-1)));
+                let lit = _mm256_or_ps(not_read, _mm256_cmp_ps::<_CMP_LE_OQ>(receiver, d));
+                row = _mm256_add_ps(row, _mm256_and_ps(lit, wx));
+            }
+            sum = _mm256_add_ps(sum, _mm256_mul_ps(wy, row));
+            continue;
+        }
         for t in 0..k {
             let tf = _mm256_set1_ps(t as f32);
             let i = _mm256_add_ps(i0, tf);
@@ -572,6 +601,42 @@ unsafe fn box_avx2(
     }
     let v = _mm256_min_ps(_mm256_max_ps(_mm256_div_ps(sum, _mm256_set1_ps(w * w)), zero), one);
     select(valid, v, one)
+}
+
+/// Texels `index` and `index + 1` of `depth` in the lanes of `read` (1 in the others), as
+/// two vectors: the first texels, then the second.
+///
+/// # Safety
+/// For every lane of `read`, `index + 1` must be a texel of `depth`.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn pair_gather(
+    depth: &[f32],
+    index: std::arch::x86_64::__m256i,
+    read: std::arch::x86_64::__m256,
+) -> [std::arch::x86_64::__m256; 2] {
+    use std::arch::x86_64::*;
+    let ones = _mm256_castps_si256(_mm256_set1_ps(1.0));
+    let mask = _mm256_castps_si256(read);
+    let half = |lo: bool| {
+        let (ix, m) = if lo {
+            (_mm256_castsi256_si128(index), _mm256_castsi256_si128(mask))
+        } else {
+            (_mm256_extracti128_si256::<1>(index), _mm256_extracti128_si256::<1>(mask))
+        };
+        // SAFETY: the caller's promise: each lane read is two texels of `depth`.
+        _mm256_castsi256_ps(unsafe {
+            _mm256_mask_i32gather_epi64::<4>(ones, depth.as_ptr().cast(), ix, _mm256_cvtepi32_epi64(m))
+        })
+    };
+    // Lanes 0–3 as (first, second) pairs, then 4–7: [a0 b0 a1 b1 | a2 b2 a3 b3], [a4 b4 … ].
+    let (lo, hi) = (half(true), half(false));
+    let first = _mm256_shuffle_ps::<0x88>(lo, hi);
+    let second = _mm256_shuffle_ps::<0xdd>(lo, hi);
+    // [a0 a1 a4 a5 | a2 a3 a6 a7] → a0 … a7.
+    let order = |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0xd8>(_mm256_castps_pd(v)));
+    [order(first), order(second)]
 }
 
 /// The most texels a filter reads along an axis.
