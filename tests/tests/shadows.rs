@@ -512,6 +512,30 @@ fn a_map_draws_only_what_can_shadow_something_seen() {
 }
 
 #[test]
+fn a_see_through_caster_s_opaque_shadow_is_said() {
+    let warnings = |doc: &Value| {
+        let bytes = serde_json::to_vec(doc).unwrap();
+        let limits = Limits::default();
+        let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
+        tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap().warnings
+    };
+    let doc = scene(64, 3, 45.0);
+    assert_eq!(warnings(&doc), Vec::<String>::new());
+    let mut glass = doc.clone();
+    glass["materials"]["glass"] = json!({ "color": [1, 1, 1], "alpha": 0.4 });
+    glass["objects"][1]["material"] = json!("glass");
+    assert_eq!(
+        warnings(&glass),
+        ["/objects/1: its shadow (of /lights/0) is opaque: shadow maps do not read alpha"]
+    );
+    // Under the plane, a see-through plane casts nothing, and nothing is said.
+    let mut under = doc.clone();
+    under["materials"]["glass"] = json!({ "color": [1, 1, 1], "alpha": 0.4 });
+    under["objects"][0]["material"] = json!("glass");
+    assert_eq!(warnings(&under), Vec::<String>::new());
+}
+
+#[test]
 fn a_closed_caster_s_far_faces_are_skipped_unless_the_light_is_inside_it() {
     let prepared = |doc: &Value| {
         let bytes = serde_json::to_vec(doc).unwrap();

@@ -267,7 +267,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     let mut maps = MapTable::new(scene, assets, limits);
     let bound = materials::bind_used(scene, drawn, &mut maps, cancel)?;
     let inputs = models::ModelInputs { scene, assets, limits, cancel, camera: &camera, bound: &bound };
-    let models::Models { objects, mut layers, warnings, tessellated } =
+    let models::Models { objects, mut layers, mut warnings, tessellated } =
         models::build(inputs, drawn, &mut maps)?;
     if layers.is_empty() && scene.composite.is_none() {
         layers.push(LayerPlan { name: "main".into(), objects: vec![] });
@@ -283,6 +283,25 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     let camera = View { objects: (0..objects.len()).collect(), ..camera };
     let views = layers.into_iter().map(|l| (l.name, camera.with_objects(l.objects))).collect();
     let shadows = shadows::plan(scene, &objects, &camera.view_proj);
+    // A shadow pass draws depth alone: a caster's coverage is its triangles, whatever its
+    // alpha says. Said, not silently dropped.
+    for plan in &shadows {
+        for &c in &plan.casters {
+            let o = &objects[c];
+            let see_through = match o.material.alpha_mode {
+                crate::shade::AlphaMode::Opaque => false,
+                crate::shade::AlphaMode::Mask(_) => true,
+                crate::shade::AlphaMode::Blend => o.material.alpha < 1.0,
+            };
+            let w = format!(
+                "{}: its shadow (of /lights/{}) is opaque: shadow maps do not read alpha",
+                o.pointer, plan.light
+            );
+            if see_through && !warnings.contains(&w) {
+                warnings.push(w);
+            }
+        }
+    }
     let mut p = Prepared {
         width: scene.image.width,
         height: scene.image.height,

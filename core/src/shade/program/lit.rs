@@ -53,6 +53,16 @@ mod avx2 {
             _mm256_setzero_ps()
         };
         let base = m.color.extend(m.alpha);
+        // The view direction is the highlight's alone; the point is that, a point or spot
+        // light's, and a shadow's the triangle has no set-up for. Without them neither is
+        // computed (nothing else reads them).
+        let needs_v = m.specular > 0.0;
+        let needs_p = needs_v
+            || ctx.lights.iter().enumerate().any(|(i, l)| {
+                let shadowed = matches!(ctx.shadows.get(i), Some(Some(_)));
+                !matches!(l, Light::Directional { .. })
+                    || (shadowed && !matches!(s.shadow.get(i), Some(Some(_))))
+            });
         // NDC x of the samples, as `Row::x`: `(x0 + i)·sx + ½·sx − 1`.
         let sx = s.row.step[0];
         let (step, half_step) = (_mm256_set1_pd(sx), _mm256_set1_pd(0.5 * sx));
@@ -88,10 +98,11 @@ mod avx2 {
                 };
                 alpha = _mm256_mul_ps(alpha, at(3));
             }
-            let p = V3::lerp(positions, &wp).transform_point(&surface.model);
+            let zero = V3::splat(Vec3::ZERO);
+            let p = if needs_p { V3::lerp(positions, &wp).transform_point(&surface.model) } else { zero };
             let n =
                 V3::lerp(normals, &wv).times(&surface.normal_matrix).normalize_or(Vec3::Y).negate_where(flip);
-            let v = p.from(ctx.eye).normalize_or(Vec3::Z);
+            let v = if needs_v { p.from(ctx.eye).normalize_or(Vec3::Z) } else { zero };
             let (diffuse, spec) = lights(ctx, s, (&p, &wp), &n, &v);
             let e = V3::splat(m.emissive);
             let rgb = V3 {
