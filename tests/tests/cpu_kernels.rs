@@ -12,7 +12,8 @@ const GLTF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/gltf");
 
 /// Every lit case of the lit program's kernel at once: specular highlights, partial alpha, a
 /// mirrored model, vertex colours, a directional light's map filtered hard and wide, a spot
-/// light's map, a point light's cube, a light with no shadow, and the light from behind.
+/// light's map, a point light's cube, a light with no shadow, and the light from behind;
+/// interpolated perspective-correct, affine and flat.
 fn lit_scene(interpolation: &str) -> Vec<u8> {
     serde_json::to_vec(&serde_json::json!({
         "image": { "width": 200, "height": 120, "samples": 1, "encoding": "linear" },
@@ -47,6 +48,7 @@ fn frame_bits(scene: &str) -> Vec<u32> {
     let json = match scene {
         "lit" => lit_scene("perspective"),
         "lit affine" => lit_scene("affine"),
+        "lit flat" => lit_scene("flat"),
         _ => std::fs::read(format!("{BENCH}/{scene}")).unwrap(),
     };
     let mut assets = Assets::new();
@@ -81,6 +83,7 @@ fn the_avx2_kernels_render_the_benchmark_scenes_bit_for_bit_as_the_scalar_ones()
         "s2_pcf2x2.json",
         "lit",
         "lit affine",
+        "lit flat",
     ] {
         tessel_core::cpu::force_scalar(false);
         assert_eq!(tessel_core::cpu::avx2(), avx2);
