@@ -124,6 +124,34 @@ async fn multipart_uploads_are_used_and_unused_ones_warned() {
     assert_eq!(img.get_pixel(8, 8).0, [255, 0, 0]);
 }
 
+#[tokio::test]
+async fn an_uploaded_lat_long_map_is_the_background_and_a_wrong_aspect_is_422() {
+    // 8 × 4: the top half red, the bottom half blue.
+    let sky =
+        image::RgbImage::from_fn(
+            8,
+            4,
+            |_, y| if y < 2 { image::Rgb([255, 0, 0]) } else { image::Rgb([0, 0, 255]) },
+        );
+    let mut png = std::io::Cursor::new(Vec::new());
+    sky.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    let scene = r#"{ "image": { "width": 16, "height": 16, "encoding": "linear" },
+      "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_y": 60 },
+      "environment": { "latlong": "sky.png" },
+      "objects": [ { "mesh": { "box": { "size": [0.1, 0.1, 0.1] } }, "transform": { "translate": [0, 0, 9] } } ] }"#;
+    let (_, img) = render_parts(&[("scene", scene.as_bytes()), ("sky.png", png.get_ref())]).await;
+    // Looking along −z at the horizon: red sky above, blue ground below.
+    assert_eq!(img.get_pixel(8, 1).0, [255, 0, 0]);
+    assert_eq!(img.get_pixel(8, 14).0, [0, 0, 255]);
+    // The same image as a cube cross: not 4:3 or 3:4.
+    let cross = scene.replace(r#""latlong": "sky.png""#, r#""cube": "sky.png""#);
+    let (ct, body) = multipart(&[("scene", cross.as_bytes()), ("sky.png", png.get_ref())]);
+    let req = Request::post("/v1/render").header(header::CONTENT_TYPE, ct).body(Body::from(body)).unwrap();
+    let (s, _, b) = send(state(), req).await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{}", String::from_utf8_lossy(&b));
+    assert_eq!(problem(&b)["pointer"], "/environment/cube");
+}
+
 /// Renders a multipart request of `parts` with a JSON answer (asserting 200): the answer and
 /// its final image.
 async fn render_parts(parts: &[(&str, &[u8])]) -> (serde_json::Value, image::RgbImage) {

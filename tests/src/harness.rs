@@ -296,6 +296,7 @@ pub fn prepared(cam: &Camera, samples_per_axis: u32, mode: Mode, objects: Vec<Ob
         warnings: Vec::new(),
         tessellated_triangles: 0,
         shadows: Vec::new(),
+        environment: None,
     }
 }
 

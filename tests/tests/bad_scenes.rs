@@ -235,9 +235,8 @@ fn the_scene_md_example_parses() {
             other => panic!("{other:?}"),
         })
         .collect();
-    for f in ["environment maps", "reflections"] {
-        assert!(features.iter().any(|g| g == f), "{f} in {features:?}");
-    }
+    // (Environment maps as the background have landed; reflections have not.)
+    assert_eq!(features, ["reflections"]);
 }
 
 #[test]

@@ -82,7 +82,10 @@ pub fn render_with(p: &Prepared, cancel: &Cancel, outputs: Outputs) -> Result<Fr
     // A lone layer that is not an output goes over the background as it is written, and the
     // composite takes it as it is.
     let fused = match graph.composite() {
-        Some((c, Compose::Stack)) if !outputs.layers && c.reads.len() == 1 => Some(c.reads[0]),
+        // (Not over an environment: its background is a lookup per pixel, in the composite.)
+        Some((c, Compose::Stack)) if !outputs.layers && c.reads.len() == 1 && p.environment.is_none() => {
+            Some(c.reads[0])
+        }
         _ => None,
     };
     let mut image = None;
@@ -168,6 +171,14 @@ fn composite_pass(
     outputs: Outputs,
     fused: bool,
 ) -> (RgbaImage, Vec<LayerImage>) {
+    let background = Background::of(p);
+    let over_bg = |c: [f32; 4], k: usize| -> [f32; 4] {
+        if c[3] >= 1.0 {
+            // Opaque: nothing behind it shows (and no lookup is made).
+            return Operator::Over.pixel(c, p.background);
+        }
+        Operator::Over.pixel(c, background.at(k))
+    };
     if let Compose::Expression(plan) = compose {
         let colours: Vec<&RgbaImage> = layers.iter().map(|l| &l.color).collect();
         let w = p.width as usize;
@@ -176,7 +187,7 @@ fn composite_pass(
         pixels.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, row)| {
             for (x, c) in row.iter_mut().enumerate() {
                 let k = y * w + x;
-                *c = Operator::Over.pixel(plan.pixel(&colours, x as u32, y as u32, k), p.background);
+                *c = over_bg(plan.pixel(&colours, x as u32, y as u32, k), k);
             }
         });
         let image = RgbaImage { width: p.width, height: p.height, pixels };
@@ -189,14 +200,18 @@ fn composite_pass(
     // Layers stack in the order listed: the first at the bottom, each next one over it;
     // the stack goes over the background.
     let stack = |k: usize, bottom: [f32; 4], rest: &[LayerImage]| {
-        let c = Operator::Over.pixel(bottom, p.background);
+        let c = over_bg(bottom, k);
         rest.iter().fold(c, |below, l| Operator::Over.pixel(l.color.pixels[k], below))
     };
     if fused && let Some(l) = layers.pop() {
         return (l.color, layers);
     }
     if layers.is_empty() {
-        let pixels = vec![p.background; p.width as usize * p.height as usize];
+        let n = p.width as usize * p.height as usize;
+        let mut pixels = vec![p.background; n];
+        if p.environment.is_some() {
+            pixels.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, c)| *c = background.at(k));
+        }
         return (RgbaImage { width: p.width, height: p.height, pixels }, layers);
     }
     if outputs.layers {
@@ -214,4 +229,31 @@ fn composite_pass(
     bottom.pixels.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, c)| *c = stack(k, *c, &layers));
     layers.into_iter().for_each(|l| p.targets.give_layer(l));
     (bottom, Vec::new())
+}
+
+/// What is behind every layer: the scene's background colour, or its environment looked up
+/// along the camera's ray through each pixel's centre (opaque).
+struct Background<'a> {
+    p: &'a Prepared,
+    /// Clip to world, for the rays.
+    inverse: glam::DMat4,
+}
+
+impl<'a> Background<'a> {
+    fn of(p: &'a Prepared) -> Self {
+        Background { p, inverse: p.camera.view_proj.inverse() }
+    }
+
+    /// The background of pixel `k` (row-major).
+    fn at(&self, k: usize) -> [f32; 4] {
+        let Some(env) = &self.p.environment else { return self.p.background };
+        let (w, h) = (self.p.width.max(1) as usize, self.p.height.max(1) as usize);
+        let (x, y) = ((k % w) as f64 + 0.5, (k / w) as f64 + 0.5);
+        let ndc = glam::DVec2::new(2.0 * x / w as f64 - 1.0, 1.0 - 2.0 * y / h as f64);
+        // The ray from the near plane's point of the pixel to its far plane's.
+        let near = self.inverse.project_point3(ndc.extend(-1.0));
+        let far = self.inverse.project_point3(ndc.extend(1.0));
+        let rgb = env.radiance((far - near).as_vec3());
+        [rgb.x, rgb.y, rgb.z, 1.0]
+    }
 }

@@ -293,7 +293,7 @@ fn unsupported_lists_the_examples_features() {
     let s = parse(EXAMPLE.as_bytes()).unwrap();
     let errors = unsupported(&s);
     assert!(errors.iter().all(|e| matches!(e, Error::Unsupported { .. })));
-    assert_eq!(pointers(&errors), ["/environment", "/materials/mirror/reflection"]);
+    assert_eq!(pointers(&errors), ["/materials/mirror/reflection"]);
     assert!(unsupported(&parse(br#"{ "objects": [ { "mesh": { "box": {} } } ] }"#).unwrap()).is_empty());
 }
 

@@ -14,9 +14,6 @@ pub fn unsupported(scene: &Scene) -> Vec<Error> {
     let mut out = Vec::new();
     let mut flag = |pointer: String, feature: &str| out.push(Error::unsupported(pointer, feature));
 
-    if scene.environment.is_some() {
-        flag("/environment".into(), "environment maps");
-    }
     for (name, m) in &scene.materials {
         let p = join("/materials", name);
         if m.reflection.is_some() {

@@ -11,6 +11,7 @@
 //! prepare; each program's kernel is a file of [`program`].
 
 pub mod bump;
+pub mod environment;
 pub mod interp;
 pub mod light;
 pub mod maps;

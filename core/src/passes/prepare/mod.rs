@@ -7,6 +7,7 @@
 //! scene over its triangle limit.
 
 mod camera;
+mod environment;
 mod maps;
 mod materials;
 mod models;
@@ -113,6 +114,8 @@ pub struct Prepared {
     /// The shadow maps of the lights that cast shadows on something the camera sees; their
     /// faces are the graph's shadow map slots, in order.
     pub shadows: Vec<ShadowPlan>,
+    /// The scene's environment, the background where no layer covers a pixel.
+    pub environment: Option<crate::shade::environment::Environment>,
 }
 
 impl Prepared {
@@ -318,6 +321,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         warnings,
         tessellated_triangles: tessellated,
         shadows,
+        environment: environment::environment(scene, assets, limits)?,
     };
     p.graph = PassGraph::frame(p.shadow_views(), views, compose)?;
     Ok(p)
