@@ -235,13 +235,23 @@ fn composite_pass(
 /// along the camera's ray through each pixel's centre (opaque).
 struct Background<'a> {
     p: &'a Prepared,
-    /// Clip to world, for the rays.
-    inverse: glam::DMat4,
+    /// The ray of NDC point (x, y), from its near plane's point to its far plane's: affine in
+    /// x and y (each plane's points are, for a perspective or orthographic camera), so
+    /// `origin + x·along_x + y·along_y`.
+    origin: glam::DVec3,
+    along_x: glam::DVec3,
+    along_y: glam::DVec3,
 }
 
 impl<'a> Background<'a> {
     fn of(p: &'a Prepared) -> Self {
-        Background { p, inverse: p.camera.view_proj.inverse() }
+        let inverse = p.camera.view_proj.inverse();
+        let ray = |x: f64, y: f64| {
+            let near = inverse.project_point3(glam::DVec3::new(x, y, -1.0));
+            inverse.project_point3(glam::DVec3::new(x, y, 1.0)) - near
+        };
+        let origin = ray(0.0, 0.0);
+        Background { p, origin, along_x: ray(1.0, 0.0) - origin, along_y: ray(0.0, 1.0) - origin }
     }
 
     /// The background of pixel `k` (row-major).
@@ -249,11 +259,8 @@ impl<'a> Background<'a> {
         let Some(env) = &self.p.environment else { return self.p.background };
         let (w, h) = (self.p.width.max(1) as usize, self.p.height.max(1) as usize);
         let (x, y) = ((k % w) as f64 + 0.5, (k / w) as f64 + 0.5);
-        let ndc = glam::DVec2::new(2.0 * x / w as f64 - 1.0, 1.0 - 2.0 * y / h as f64);
-        // The ray from the near plane's point of the pixel to its far plane's.
-        let near = self.inverse.project_point3(ndc.extend(-1.0));
-        let far = self.inverse.project_point3(ndc.extend(1.0));
-        let rgb = env.radiance((far - near).as_vec3());
+        let (nx, ny) = (2.0 * x / w as f64 - 1.0, 1.0 - 2.0 * y / h as f64);
+        let rgb = env.radiance((self.origin + self.along_x * nx + self.along_y * ny).as_vec3());
         [rgb.x, rgb.y, rgb.z, 1.0]
     }
 }

@@ -133,7 +133,21 @@ fn bilinear(l: &Level, x: f32, y: f32, wrap_x: bool) -> Vec3 {
     let (i0, j0) = (x.floor(), y.floor());
     let (fx, fy) = (x - i0, y - j0);
     let (i0, j0) = (i0 as i64, j0 as i64);
-    let col = |i: i64| if wrap_x { i.rem_euclid(w) } else { i.clamp(0, w - 1) } as u32;
+    // (`i` is within a texel of the image: one step wraps it, no division.)
+    let col = |i: i64| {
+        if wrap_x {
+            (if i < 0 {
+                i + w
+            } else if i >= w {
+                i - w
+            } else {
+                i
+            })
+            .clamp(0, w - 1)
+        } else {
+            i.clamp(0, w - 1)
+        }
+    } as u32;
     let row = |j: i64| j.clamp(0, h - 1) as u32;
     let at = |i: i64, j: i64| texel_rgb(l, col(i), row(j));
     let top = at(i0, j0) * (1.0 - fx) + at(i0 + 1, j0) * fx;
