@@ -477,13 +477,17 @@ fn a_shadow_that_can_fall_on_nothing_seen_has_no_pass() {
     assert_eq!(passes(&away), ["main", "composite"]);
 }
 
-/// The drawables the first light's map draws, for a scene.
-fn casters(doc: &Value) -> Vec<usize> {
+/// A scene, prepared.
+fn prepared(doc: &Value) -> tessel_core::Prepared {
     let bytes = serde_json::to_vec(doc).unwrap();
     let limits = Limits::default();
     let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
-    let p = tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap();
-    p.shadows.first().map(|s| s.casters.clone()).unwrap_or_default()
+    tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap()
+}
+
+/// The drawables the first light's map draws, for a scene.
+fn casters(doc: &Value) -> Vec<usize> {
+    prepared(doc).shadows.first().map(|s| s.casters.clone()).unwrap_or_default()
 }
 
 #[test]
@@ -513,12 +517,7 @@ fn a_map_draws_only_what_can_shadow_something_seen() {
 
 #[test]
 fn a_see_through_caster_s_opaque_shadow_is_said() {
-    let warnings = |doc: &Value| {
-        let bytes = serde_json::to_vec(doc).unwrap();
-        let limits = Limits::default();
-        let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
-        tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap().warnings
-    };
+    let warnings = |doc: &Value| prepared(doc).warnings;
     let doc = scene(64, 3, 45.0);
     assert_eq!(warnings(&doc), Vec::<String>::new());
     let mut glass = doc.clone();
@@ -537,12 +536,6 @@ fn a_see_through_caster_s_opaque_shadow_is_said() {
 
 #[test]
 fn a_closed_caster_s_far_faces_are_skipped_unless_the_light_is_inside_it() {
-    let prepared = |doc: &Value| {
-        let bytes = serde_json::to_vec(doc).unwrap();
-        let limits = Limits::default();
-        let scene = tessel_core::scene::parse_with(&bytes, &limits).unwrap();
-        tessel_core::prepare(&scene, &Assets::new(), &limits).unwrap()
-    };
     // The sphere, lit from outside: its map skips the faces turned away from the light.
     let p = prepared(&scene(512, 3, 45.0));
     assert_eq!(p.shadows[0].culls, [tessel_core::raster::Cull::Back]);

@@ -240,45 +240,15 @@ fn span_depth(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32]) {
     }
 }
 
-/// [`span_depth`] eight samples at a time, as [`span_avx2`] computes its depths.
+/// [`span_depth`] eight samples at a time: [`span_avx2`] without ids.
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn span_depth_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32]) {
-    use std::arch::x86_64::*;
-    let n = depth.len();
-    let full = n / 8 * 8;
-    let (zr, dz) = (_mm256_set1_ps(zrow), _mm256_set1_ps(t.dzdx));
-    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
-    let mut col = _mm256_add_epi32(_mm256_set1_epi32(k0), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-    let eight = _mm256_set1_epi32(8);
-    let dp = depth.as_mut_ptr();
-    for i in (0..full).step_by(8) {
-        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
-        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
-        col = _mm256_add_epi32(col, eight);
-        // SAFETY: `i + 8 ≤ full ≤ n`.
-        unsafe {
-            let d = _mm256_loadu_ps(dp.add(i));
-            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
-            _mm256_storeu_ps(dp.add(i), _mm256_blendv_ps(d, z, nearer));
-        }
-    }
-    // The last `n mod 8` as one masked group (the same operations: the same depths).
-    let rem = (n - full) as i32;
-    if rem > 0 {
-        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
-        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
-        // SAFETY: the lanes of `mask` are `full..n`; the others are neither read nor written.
-        unsafe {
-            let d = _mm256_maskload_ps(dp.add(full), mask);
-            let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
-            _mm256_maskstore_ps(dp.add(full), mask, _mm256_blendv_ps(d, z, nearer));
-        }
-    }
+    // SAFETY: the CPU has AVX2 (the caller's promise).
+    unsafe { span_lanes::<false>(t, zrow, k0, depth, &mut []) }
 }
 
 /// The depth test along one span of a big triangle: sample `k` of `depth` and `ids` is column
@@ -302,41 +272,58 @@ fn span(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn span_avx2(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
+    // SAFETY: the CPU has AVX2 (the caller's promise).
+    unsafe { span_lanes::<true>(t, zrow, k0, depth, ids) }
+}
+
+/// The kernel of [`span_avx2`] (`IDS`) and [`span_depth_avx2`] (not: `ids` unused), eight
+/// samples a group and the last `len mod 8` as one masked group.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn span_lanes<const IDS: bool>(t: &Tri, zrow: f32, k0: i32, depth: &mut [f32], ids: &mut [u32]) {
     use std::arch::x86_64::*;
-    let n = depth.len().min(ids.len());
+    let n = if IDS { depth.len().min(ids.len()) } else { depth.len() };
     let full = n / 8 * 8;
     let (zr, dz) = (_mm256_set1_ps(zrow), _mm256_set1_ps(t.dzdx));
     let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
     let id = _mm256_castsi256_ps(_mm256_set1_epi32(t.id as i32));
-    let mut col = _mm256_add_epi32(_mm256_set1_epi32(k0), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-    let eight = _mm256_set1_epi32(8);
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let (dp, ip) = (depth.as_mut_ptr(), ids.as_mut_ptr().cast::<f32>());
+    // The depths of the group from column `i`, clamped as `f32::clamp` (NaN stays NaN).
+    let z_at = |i: usize| {
+        let col = _mm256_add_epi32(_mm256_set1_epi32(k0 + i as i32), lane);
+        _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)))))
+    };
     for i in (0..full).step_by(8) {
-        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
-        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
-        col = _mm256_add_epi32(col, eight);
-        // SAFETY: `i + 8 ≤ full ≤` both lengths.
+        let z = z_at(i);
+        // SAFETY: `i + 8 ≤ full ≤` the lengths written.
         unsafe {
             let d = _mm256_loadu_ps(dp.add(i));
             let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
             _mm256_storeu_ps(dp.add(i), _mm256_blendv_ps(d, z, nearer));
-            let old = _mm256_loadu_ps(ip.add(i));
-            _mm256_storeu_ps(ip.add(i), _mm256_blendv_ps(old, id, nearer));
+            if IDS {
+                let old = _mm256_loadu_ps(ip.add(i));
+                _mm256_storeu_ps(ip.add(i), _mm256_blendv_ps(old, id, nearer));
+            }
         }
     }
-    // The last `n mod 8` as one masked group (the same operations: the same depths and ids).
     let rem = (n - full) as i32;
     if rem > 0 {
-        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-        let z = _mm256_add_ps(zr, _mm256_mul_ps(dz, _mm256_cvtepi32_ps(col)));
-        let z = _mm256_min_ps(one, _mm256_max_ps(zero, z));
+        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), lane);
+        let z = z_at(full);
         // SAFETY: the lanes of `mask` are `full..n`; the others are neither read nor written.
         unsafe {
             let d = _mm256_maskload_ps(dp.add(full), mask);
             let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
             _mm256_maskstore_ps(dp.add(full), mask, _mm256_blendv_ps(d, z, nearer));
-            let old = _mm256_maskload_ps(ip.add(full), mask);
-            _mm256_maskstore_ps(ip.add(full), mask, _mm256_blendv_ps(old, id, nearer));
+            if IDS {
+                let old = _mm256_maskload_ps(ip.add(full), mask);
+                _mm256_maskstore_ps(ip.add(full), mask, _mm256_blendv_ps(old, id, nearer));
+            }
         }
     }
 }

@@ -193,8 +193,8 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
             normal_offset: sh.normal_offset,
             pcf: sh.pcf,
         };
-        let name = format!("light{i}");
-        let plan = match light {
+        // The maps: one (directional, a spot of at most 60°) or a cube's faces.
+        let (cube_at, faces) = match light {
             scene::Light::Directional(d) => {
                 let dir = DVec3::from_array(d.direction.map(f64::from)).normalize();
                 let bounds = sh.bounds.as_ref().map(|b| {
@@ -207,15 +207,7 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                     Some(b) => directional(dir, b, &boxes, sh.size, sh.pcf),
                     None => directional_fitted(dir, (&seen_each, &convex), &boxes, sh.size, sh.pcf),
                 };
-                ShadowPlan {
-                    light: i,
-                    name,
-                    params,
-                    cube: None,
-                    faces: vec![face.map(|m| (m, sh.size))],
-                    casters: Vec::new(),
-                    culls: Vec::new(),
-                }
+                (None, vec![face.map(|m| (m, sh.size))])
             }
             scene::Light::Spot(s) if s.cone_angle <= 60.0 => {
                 let pos = DVec3::from_array(s.position.map(f64::from));
@@ -225,15 +217,7 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 let t = half.tan() * (1.0 + 2.0 * margin(sh.pcf) / sh.size as f64);
                 let face =
                     perspective(pos, axis, t, &seen, nearest_surface(pos, objects)).map(|m| (m, sh.size));
-                ShadowPlan {
-                    light: i,
-                    name,
-                    params,
-                    cube: None,
-                    faces: vec![face],
-                    casters: Vec::new(),
-                    culls: Vec::new(),
-                }
+                (None, vec![face])
             }
             scene::Light::Spot(s) => {
                 let pos = DVec3::from_array(s.position.map(f64::from));
@@ -242,57 +226,45 @@ pub(super) fn plan(scene: &Scene, objects: &[Drawable], camera: &DMat4) -> Vec<S
                 // than the two half-angles.
                 let reach = (s.cone_angle as f64).to_radians() + 2f64.sqrt().atan();
                 let near = nearest_surface(pos, objects);
-                let faces = cube(pos, sh.size, sh.pcf, &seen, near, |a| a.dot(axis).acos() < reach);
-                ShadowPlan {
-                    light: i,
-                    name,
-                    params,
-                    cube: Some(pos.as_vec3()),
-                    faces,
-                    casters: Vec::new(),
-                    culls: Vec::new(),
-                }
+                (Some(pos), cube(pos, sh.size, sh.pcf, &seen, near, |a| a.dot(axis).acos() < reach))
             }
             scene::Light::Point(p) => {
                 let pos = DVec3::from_array(p.position.map(f64::from));
-                let faces = cube(pos, sh.size, sh.pcf, &seen, nearest_surface(pos, objects), |_| true);
-                ShadowPlan {
-                    light: i,
-                    name,
-                    params,
-                    cube: Some(pos.as_vec3()),
-                    faces,
-                    casters: Vec::new(),
-                    culls: Vec::new(),
-                }
+                (Some(pos), cube(pos, sh.size, sh.pcf, &seen, nearest_surface(pos, objects), |_| true))
             }
         };
-        let mut plan = plan;
-        plan.casters = casters(light, &boxes, (&seen_each, &convex));
-        let position = match light {
-            scene::Light::Directional(_) => None,
-            scene::Light::Point(p) => Some(p.position),
-            scene::Light::Spot(s) => Some(s.position),
-        }
-        .map(|p| DVec3::from_array(p.map(f64::from)));
-        plan.culls = plan
-            .casters
-            .iter()
-            .map(|&c| {
-                let o = &objects[c];
-                let outside = position.is_none_or(|p| !boxes[c].contains(p));
-                match (o.closed && outside, o.mirrored) {
-                    (true, false) => Cull::Back,
-                    (true, true) => Cull::Front,
-                    (false, _) => o.cull,
-                }
-            })
-            .collect();
+        let casters = casters(light, &boxes, (&seen_each, &convex));
+        let culls = culls(light, &casters, objects, &boxes);
+        let cube = cube_at.map(|p| p.as_vec3());
+        let plan = ShadowPlan { light: i, name: format!("light{i}"), params, cube, faces, casters, culls };
         if plan.faces.iter().any(Option::is_some) && !plan.casters.is_empty() {
             plans.push(plan);
         }
     }
     plans
+}
+
+/// How `light`'s maps cull each of `casters` (see [`ShadowPlan::culls`]): a closed drawable
+/// with the light outside its box, its faces turned away from the light; any other as drawn.
+fn culls(light: &scene::Light, casters: &[usize], objects: &[Drawable], boxes: &[Aabb]) -> Vec<Cull> {
+    let position = match light {
+        scene::Light::Directional(_) => None,
+        scene::Light::Point(p) => Some(p.position),
+        scene::Light::Spot(s) => Some(s.position),
+    }
+    .map(|p| DVec3::from_array(p.map(f64::from)));
+    casters
+        .iter()
+        .map(|&c| {
+            let o = &objects[c];
+            let outside = position.is_none_or(|p| !boxes[c].contains(p));
+            match (o.closed && outside, o.mirrored) {
+                (true, false) => Cull::Back,
+                (true, true) => Cull::Front,
+                (false, _) => o.cull,
+            }
+        })
+        .collect()
 }
 
 /// The drawables that can shadow what the camera sees of another, or of themselves where they

@@ -25,36 +25,16 @@ impl ShadeContext<'_> {
         if let Some(h) = height {
             let scale = b.scale;
             for ((o, i), texel) in samples {
-                let x = s.row.x(i as u32);
                 let bump = |n: Vec3, _| h.bump(n, scale * texel[0], scale * texel[1]).unwrap_or(n);
-                *o = self.finish(
-                    s.surface,
-                    (s.idx, s.shadow),
-                    s.setup,
-                    [x, s.row.y],
-                    base,
-                    None,
-                    m.emissive,
-                    bump,
-                );
+                *o = self.finish_run(s, i, base, bump);
             }
             return;
         }
         let frame = TriFrame::new(s.surface, &b, s.idx);
         for ((o, i), texel) in samples {
-            let x = s.row.x(i as u32);
             let at = frame.map(|frame| BumpAt { idx: s.idx, frame, texel: BumpTexel::Given(*texel) });
             let bump = |n, wv| at.map_or(n, |at| s.surface.bumped(&self.maps, &b, &at, n, wv));
-            *o = self.finish(
-                s.surface,
-                (s.idx, s.shadow),
-                s.setup,
-                [x, s.row.y],
-                base,
-                None,
-                m.emissive,
-                bump,
-            );
+            *o = self.finish_run(s, i, base, bump);
         }
     }
 }

@@ -30,17 +30,7 @@ impl ShadeContext<'_> {
         if m.maps.color.is_none() && m.maps.emission.is_none() && m.maps.bump.is_none() {
             let base = m.color.extend(m.alpha);
             for (o, i) in dst.iter_mut().zip(s.span.clone()) {
-                let x = s.row.x(i as u32);
-                *o = self.finish(
-                    s.surface,
-                    (s.idx, s.shadow),
-                    s.setup,
-                    [x, s.row.y],
-                    base,
-                    None,
-                    m.emissive,
-                    |n, _| n,
-                );
+                *o = self.finish_run(s, i, base, |n, _| n);
             }
             return;
         }
@@ -177,6 +167,20 @@ impl ShadeContext<'_> {
                 (a.transform_point2(uv), a.transform_vector2(duv_dx), a.transform_vector2(duv_dy));
         }
         Some(self.maps.get(t.map)?.sample(&t.sampler, uv, duv_dx, duv_dy))
+    }
+
+    /// [`Self::finish`] of sample `i` of run `s` with base colour `base`, the material's
+    /// emission and `bump`: what a program that has no weights of its own calls per sample.
+    #[inline(always)]
+    pub(in crate::shade) fn finish_run(
+        &self,
+        s: &Span<'_, '_>,
+        i: usize,
+        base: Vec4,
+        bump: impl FnOnce(Vec3, [f32; 3]) -> Vec3,
+    ) -> [f32; 4] {
+        let xy = [s.row.x(i as u32), s.row.y];
+        self.finish(s.surface, (s.idx, s.shadow), s.setup, xy, base, None, s.surface.material.emissive, bump)
     }
 
     /// The last stage of every lit program, once a sample's base colour (material × maps) is

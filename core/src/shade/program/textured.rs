@@ -59,17 +59,7 @@ impl<'a> ShadeContext<'a> {
         let color = m.color.extend(m.alpha);
         for ((o, i), texel) in dst.iter_mut().zip(s.span.clone()).zip(texels.iter()) {
             let base = color * Vec4::from_array(*texel);
-            let x = s.row.x(i as u32);
-            *o = self.finish(
-                s.surface,
-                (s.idx, s.shadow),
-                s.setup,
-                [x, s.row.y],
-                base,
-                None,
-                m.emissive,
-                |n, _| n,
-            );
+            *o = self.finish_run(s, i, base, |n, _| n);
         }
     }
 }
