@@ -75,6 +75,12 @@ fn exact_image() -> Vec<Vec3> {
         .collect()
 }
 
+fn prepared_warnings(doc: &Value, assets: &Assets) -> Vec<String> {
+    let bytes = serde_json::to_vec(doc).unwrap();
+    let scene = tessel_core::scene::parse_with(&bytes, &Limits::default()).unwrap();
+    tessel_core::prepare(&scene, assets, &Limits::default()).unwrap().warnings
+}
+
 fn psnr(a: &[[f32; 4]], b: &[Vec3]) -> f64 {
     let mse: f64 = a
         .iter()
@@ -125,6 +131,15 @@ fn six_faces_a_cross_and_a_lat_long_give_the_same_background() {
     assert_eq!(faces, cross);
     // Measured 86.1 and 104.0 dB: a half-texel offset would be about 45.
     assert!(pf > 60.0 && pl > 60.0, "faces {pf:.1} dB, lat-long {pl:.1} dB");
+    assert_eq!(prepared_warnings(&scene(json!({ "latlong": "sky.exr" })), &assets), Vec::<String>::new());
+    // A background colour as well: not shown, and said.
+    let mut both = scene(json!({ "latlong": "sky.exr" }));
+    both["background"] = json!([0.2, 0.3, 0.4, 1]);
+    assert_eq!(
+        prepared_warnings(&both, &assets),
+        ["/background: not shown: the environment is the background"]
+    );
+    assert_eq!(render(&both, &assets).expect("renders"), latlong);
     // Intensity scales it.
     let doubled = render(&scene(json!({ "latlong": "sky.exr", "intensity": 2.0 })), &assets).expect("x2");
     assert!(doubled.iter().zip(&latlong).all(|(a, b)| (a[0] - 2.0 * b[0]).abs() < 1e-6 && a[3] == 1.0));

@@ -286,6 +286,10 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
     let camera = View { objects: (0..objects.len()).collect(), ..camera };
     let views = layers.into_iter().map(|l| (l.name, camera.with_objects(l.objects))).collect();
     let shadows = shadows::plan(scene, &objects, &camera.view_proj);
+    let environment = environment::environment(scene, assets, limits)?;
+    if environment.is_some() && scene.background != [0.0; 4] {
+        warnings.push("/background: not shown: the environment is the background".into());
+    }
     // A shadow pass draws depth alone: a caster's coverage is its triangles, whatever its
     // alpha says. Said, not silently dropped.
     for plan in &shadows {
@@ -321,7 +325,7 @@ pub fn prepare_with(scene: &Scene, assets: &Assets, limits: &Limits, cancel: &Ca
         warnings,
         tessellated_triangles: tessellated,
         shadows,
-        environment: environment::environment(scene, assets, limits)?,
+        environment,
     };
     p.graph = PassGraph::frame(p.shadow_views(), views, compose)?;
     Ok(p)
